@@ -24,9 +24,7 @@ from dataclasses import dataclass
 import torch
 
 from harness.errors import HarnessError
-
-# Half-widths of the stable region (DESIGN.md conventions): fore-aft x, lateral y (m).
-STABLE_HALF_WIDTHS: tuple[float, float] = (0.005, 0.010)
+from harness.reward import STABLE_HALF_WIDTHS_M as STABLE_HALF_WIDTHS
 
 
 @dataclass(frozen=True)

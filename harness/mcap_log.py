@@ -36,15 +36,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from harness.nao import FSRS, JOINTS, STANDING_POSTURE
+from harness.nao import FSRS, JOINTS
+from harness.reward import in_stable_region, rewards
 from harness.trial import FALL_CAUSES
-
-# Stable region around the desired CoP (DESIGN.md conventions): fore-aft x ± 0.005 m,
-# lateral y ± 0.010 m.
-STABLE_HALF_WIDTHS_M: tuple[float, float] = (0.005, 0.010)
-REWARD_FALL = -10.0
-REWARD_STABLE = 10.0
-PSI = 0.5  # Ψ = 0.5·I of the reward's Gaussian term
 
 # topic -> [(field, column of the trial's time series, JSON type, unit)]
 Field = tuple[str, str, str, str]
@@ -116,34 +110,18 @@ CHANNELS: dict[str, list[Field]] = _channels()
 
 
 def reward(frame: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
-    """The paper's reward per step, and whether the CoP is in the stable region.
-
-    −10 at a fall; +10 while the filtered CoP is inside the stable region (desired CoP
-    ± 0.005 m fore-aft, ± 0.010 m lateral); else exp(−½ (S−S_d)ᵀ Ψ⁻¹ (S−S_d)) with Ψ = 0.5·I.
-    S is the filtered state the controller sees; S_d is the desired CoP with the standing
-    ankle angles and zero ankle rates.
-    """
-    x_d = frame["cop_desired_x_m"].to_numpy(float)
-    y_d = frame["cop_desired_y_m"].to_numpy(float)
-    dx = frame["sensors_cop_x_m"].to_numpy(float) - x_d
-    dy = frame["sensors_cop_y_m"].to_numpy(float) - y_d
-    q_ap0 = 0.5 * (STANDING_POSTURE["LAnklePitch"] + STANDING_POSTURE["RAnklePitch"])
-    q_ar0 = 0.5 * (STANDING_POSTURE["LAnkleRoll"] + STANDING_POSTURE["RAnkleRoll"])
-    ds = np.column_stack(
-        [
-            dx,
-            dy,
-            frame["sensors_q_ap_rad"].to_numpy(float) - q_ap0,
-            frame["sensors_qd_ap_rad_s"].to_numpy(float),
-            frame["sensors_q_ar_rad"].to_numpy(float) - q_ar0,
-            frame["sensors_qd_ar_rad_s"].to_numpy(float),
-        ]
+    """The paper's reward per step (:mod:`harness.reward`), and whether the CoP is in the
+    stable region; S is the filtered state the controller sees."""
+    dx = frame["sensors_cop_x_m"].to_numpy(float) - frame["cop_desired_x_m"].to_numpy(float)
+    dy = frame["sensors_cop_y_m"].to_numpy(float) - frame["cop_desired_y_m"].to_numpy(float)
+    r = rewards(
+        dx,
+        dy,
+        frame["sensors_qd_ap_rad_s"].to_numpy(float),
+        frame["sensors_qd_ar_rad_s"].to_numpy(float),
+        frame["plant_fallen"].to_numpy(bool),
     )
-    inside = (np.abs(dx) <= STABLE_HALF_WIDTHS_M[0]) & (np.abs(dy) <= STABLE_HALF_WIDTHS_M[1])
-    r = np.exp(-0.5 * np.sum(ds * ds, axis=1) / PSI)
-    r = np.where(inside, REWARD_STABLE, r)
-    r = np.where(frame["plant_fallen"].to_numpy(bool), REWARD_FALL, r)
-    return r, inside
+    return r, in_stable_region(dx, dy)
 
 
 def _schema(topic: str, fields: Sequence[Field]) -> bytes:

@@ -17,7 +17,7 @@ from matplotlib.colors import BoundaryNorm, ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch, Rectangle
 
-from harness.mcap_log import STABLE_HALF_WIDTHS_M
+from harness.reward import STABLE_HALF_WIDTHS_M
 from harness.sweeps.cells import ISO_LEVELS
 
 DPI = 120
@@ -204,4 +204,57 @@ def cop_scatter(samples: pd.DataFrame, cells: pd.DataFrame, path: Path, title: s
     right.legend(loc="center left", bbox_to_anchor=(1.02, 0.5), fontsize=7)
     if title:
         fig.suptitle(title, fontsize=10)
+    return _save(fig, path)
+
+
+def learning_curve(curve: pd.DataFrame, path: Path, title: str = "") -> Path:
+    """One training run (``harness train dqn``): episode return, standing time and mean true
+    CoP error per episode, each with its running mean; episodes that stood are marked."""
+    fig = Figure(figsize=(13, 3.8))
+    axes = [fig.add_subplot(1, 3, k) for k in (1, 2, 3)]
+    episode = curve["episode"].to_numpy(dtype=float) + 1
+    stood = curve["success"].astype(bool).to_numpy()
+    window = max(1, len(curve) // 30)
+    for ax, column, label in zip(
+        axes,
+        ("return", "end_time_s", "cop_err_true_mean_m"),
+        ("episode return", "standing time (s)", "mean CoP error, true (m)"),
+        strict=True,
+    ):
+        values = curve[column].astype(float)
+        ax.plot(episode, values, color="tab:blue", lw=0.6, alpha=0.35, label="episode")
+        running = values.rolling(window, min_periods=1).mean()
+        ax.plot(episode, running, color="tab:blue", lw=1.6, label=f"mean of {window}")
+        if stood.any():
+            ax.scatter(episode[stood], values[stood], s=10, color="tab:green", zorder=3,
+                       label="stood the whole episode")  # fmt: skip
+        ax.set_xlabel("episode")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return _save(fig, path)
+
+
+def learning_curves(
+    curves: pd.DataFrame, path: Path, column: str, ylabel: str, title: str = ""
+) -> Path:
+    """Mean over seeds per episode, with a band from the lowest to the highest seed, one line
+    per ``label`` (Fig. 4b: one per λ; Fig. 5: one per method)."""
+    fig = Figure(figsize=(7.0, 4.4))
+    ax = fig.add_subplot()
+    for k, (label, group) in enumerate(curves.groupby("label", sort=False)):
+        stats = group.groupby("episode")[column].agg(["mean", "min", "max", "count"])
+        episode = stats.index.to_numpy(dtype=float) + 1
+        colour = f"C{k % 10}"
+        seeds = int(group["seed"].nunique())
+        ax.plot(episode, stats["mean"], color=colour, lw=1.4, label=f"{label} ({seeds} seeds)")
+        ax.fill_between(episode, stats["min"], stats["max"], color=colour, alpha=0.18, lw=0)
+    ax.set_xlabel("episode")
+    ax.set_ylabel(ylabel)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, title="mean, band: min-max over seeds", title_fontsize=7)
+    if title:
+        ax.set_title(title, fontsize=10)
     return _save(fig, path)

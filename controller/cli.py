@@ -1,0 +1,69 @@
+"""The ``dqn`` click command (registered by ``harness.cli`` under ``harness train``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+
+@click.command("dqn")
+@click.option(
+    "--lambda",
+    "lam",
+    default=None,
+    type=float,
+    help="λ of the λ-returns, within [0, 1] (default: the profile's, 0.6 as in the paper).",
+)
+@click.option(
+    "--profile",
+    default="quick",
+    show_default=True,
+    help="Training settings: quick (minutes) or paper (322 episodes of 20 000 steps).",
+)
+@click.option("--seed", default=0, show_default=True, type=int, help="Seed of the whole run.")
+@click.option(
+    "--out",
+    default=Path("results/train/dqn"),
+    show_default=True,
+    type=click.Path(path_type=Path),
+    help="Folder for curve.csv/png, checkpoint.pt, weights.pt and manifest.json.",
+)
+@click.option("--resume", is_flag=True, help="Continue the run in --out from its checkpoint.")
+@click.option(
+    "--no-hgp",
+    is_flag=True,
+    help="All 121 actions in every state (the paper's 'DQN(λ) alone'), no HGP table.",
+)
+@click.option(
+    "--table",
+    default=None,
+    type=click.Path(path_type=Path),
+    help="HGP reduced action table (default: as the hgp controller finds it).",
+)
+@click.option("--episodes", default=None, type=int, help="Override the profile's episode count.")
+def dqn(
+    lam: float | None,
+    profile: str,
+    seed: int,
+    out: Path,
+    resume: bool,
+    no_hgp: bool,
+    table: Path | None,
+    episodes: int | None,
+) -> None:
+    """Train DQN(λ) on the co-simulated robot (with the HGP's reduced action sets unless
+    --no-hgp); the `hgp-dqn` and `dqn` controllers load the weights it writes."""
+    from controller.dqn_train import make_profile, train_dqn
+
+    settings = make_profile(profile, lam=lam, use_hgp=not no_hgp, episodes=episodes)
+    result = train_dqn(settings, seed, out, resume=resume, table=table)
+    m = result.manifest
+    click.echo(
+        f"{result.weights_path}: {m['episodes_run']} episodes, {m['steps']} steps, "
+        f"{m['successes']} without a fall, in {m['wall_s']:.0f} s ({m['steps_per_s']:.0f} "
+        "steps/s)"
+    )
+    variable = "NAO_HARNESS_HGP_DQN_WEIGHTS" if not no_hgp else "NAO_HARNESS_DQN_WEIGHTS"
+    name = "hgp-dqn" if not no_hgp else "dqn"
+    click.echo(f"use it: {variable}={result.weights_path} harness evaluate --controller {name}")

@@ -1,0 +1,152 @@
+"""``hgp-dqn`` (the paper's hybrid) and ``dqn`` (DQN(λ) alone): greedy on a trained Q-network.
+
+Each control step the controller evaluates Q(S, ·) on the filtered 6-D state S and applies
+the action of largest value among the allowed ones: for ``hgp-dqn`` the HGP's reduced set of
+the nearest grid state (:mod:`gp.table`), for ``dqn`` all 121 actions. Nothing is learned
+while it runs; ``harness train dqn`` makes the weights.
+
+Which weights: the ``weights`` argument, else the file named by the environment variable
+(``NAO_HARNESS_HGP_DQN_WEIGHTS`` / ``NAO_HARNESS_DQN_WEIGHTS``), else the pretrained file in
+``controller/pretrained/`` (see ``controller/pretrained/README.md`` for how it was made).
+``hgp-dqn`` finds its table as the ``hgp`` controller does, and refuses a table other than
+the one it was trained with (the weights record its SHA-256).
+
+Weights are read with ``torch.load(weights_only=True)``: a file cannot run code on loading.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+import torch
+
+from controller.base import Controller
+from controller.dqn_lambda import ActionSets, DQNConfig, QNetwork
+from controller.dqn_train import WEIGHTS_FORMAT, WEIGHTS_VERSION, sha256
+from controller.ik import ACTIONS, AnkleOffset, ik_targets
+from harness.errors import HarnessError
+
+PRETRAINED = Path(__file__).resolve().parent / "pretrained"
+
+
+def load_weights(path: Path) -> dict[str, Any]:
+    """The payload of a weights file, checked; a clear HarnessError for anything wrong."""
+    if not path.is_file():
+        raise HarnessError(
+            f"no DQN(λ) weights at {str(path)!r}; make them with `harness train dqn --out DIR`"
+        )
+    try:
+        payload = torch.load(path, weights_only=True, map_location="cpu")
+    except Exception as exc:
+        raise HarnessError(
+            f"weights {str(path)!r} are not a readable torch file ({type(exc).__name__})"
+        ) from None
+    if not isinstance(payload, dict) or payload.get("format") != WEIGHTS_FORMAT:
+        raise HarnessError(f"{str(path)!r} is not a DQN(λ) weights file")
+    if payload.get("version") != WEIGHTS_VERSION:
+        raise HarnessError(
+            f"weights {str(path)!r} have version {payload.get('version')!r}; "
+            f"this harness reads version {WEIGHTS_VERSION}"
+        )
+    return payload
+
+
+def build_network(payload: Mapping[str, Any], path: Path) -> tuple[QNetwork, DQNConfig]:
+    """The Q-network of a weights payload; refuses weights of another shape."""
+    try:
+        raw = json.loads(payload["config"])
+        raw["hidden"] = tuple(raw["hidden"])
+        config = DQNConfig(**raw)
+        cop = tuple(float(v) for v in payload["cop_desired"])
+    except (KeyError, TypeError, ValueError, json.JSONDecodeError) as exc:
+        raise HarnessError(
+            f"weights {str(path)!r}: configuration unreadable ({type(exc).__name__})"
+        ) from None
+    q = QNetwork(config.hidden, (cop[0], cop[1]), config.q_scale)
+    try:
+        q.load_state_dict(payload["q"])
+    except (RuntimeError, KeyError, TypeError) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise HarnessError(
+            f"weights {str(path)!r} do not match the network {config.hidden}: {first}"
+        ) from None
+    q.eval()
+    return q, config
+
+
+class _GreedyQController(Controller):
+    """Greedy on Q within the allowed set; subclasses say which set and which weights."""
+
+    use_hgp: ClassVar[bool] = True
+    weights_env: ClassVar[str] = ""
+    default_weights: ClassVar[str] = ""
+
+    def __init__(
+        self,
+        name: str = "controller",
+        weights: str | Path | None = None,
+        table: str | Path | None = None,
+    ) -> None:
+        super().__init__(name)
+        env = os.environ.get(self.weights_env)
+        self.weights_file = Path(weights or env or PRETRAINED / self.default_weights)
+        payload = load_weights(self.weights_file)
+        self.q, self.config = build_network(payload, self.weights_file)
+        if self.config.use_hgp != self.use_hgp:
+            kind = "HGP + DQN(λ)" if self.config.use_hgp else "DQN(λ) alone (--no-hgp)"
+            raise HarnessError(f"weights {str(self.weights_file)!r} were trained as {kind}")
+        hgp_table = None
+        if self.use_hgp:
+            from controller.hgp import load_table, table_path
+
+            path = table_path(table)
+            hgp_table = load_table(path)
+            if payload.get("table_sha256") and sha256(path) != payload["table_sha256"]:
+                raise HarnessError(
+                    f"HGP table {str(path)!r} is not the one the weights "
+                    f"{str(self.weights_file)!r} were trained with"
+                )
+        self.sets = ActionSets(hgp_table)
+        self._members = [torch.from_numpy(m) for m in self.sets.members]
+        self.offset = AnkleOffset()
+
+    def on_start(self) -> None:
+        self.offset.reset()
+
+    def decide(self, state: np.ndarray) -> int:
+        """The greedy action index for S (what one control step costs, benchmarked)."""
+        members = self._members[self.sets.index(state)]
+        with torch.inference_mode():
+            q = self.q(torch.from_numpy(np.asarray(state, dtype=np.float32))[None])[0]
+            return int(members[int(torch.argmax(q[members]))])
+
+    def control(self, t: float, state: np.ndarray) -> Mapping[str, float]:
+        pitch, roll = ACTIONS[self.decide(state)]
+        self.set_action(float(pitch), float(roll))
+        # An action is a change of the ankle offset per step (controller/ik.py).
+        o_p, o_r = self.offset.apply(pitch, roll)
+        return ik_targets(o_p, o_r, self.standing)
+
+
+class HGPDQNController(_GreedyQController):
+    description: ClassVar[str] = (
+        "HGP + DQN(λ) (the paper's hybrid): greedy Q within the HGP's reduced action set"
+    )
+    use_hgp = True
+    weights_env = "NAO_HARNESS_HGP_DQN_WEIGHTS"
+    default_weights = "hgp_dqn.pt"
+
+
+class DQNController(_GreedyQController):
+    description: ClassVar[str] = "DQN(λ) alone: greedy Q over all 121 actions"
+    use_hgp = False
+    weights_env = "NAO_HARNESS_DQN_WEIGHTS"
+    default_weights = "dqn.pt"
+
+
+__all__ = ["DQNController", "HGPDQNController", "build_network", "load_weights"]

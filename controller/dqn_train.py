@@ -1,0 +1,363 @@
+"""``harness train dqn``: DQN(λ) episodes on the co-simulated robot, curves and checkpoints.
+
+Every episode is one closed-loop run of the harness (:class:`harness.trial.Trial`:
+platform -> plant -> sensors -> controller through the co-simulation master) with the
+learning agent (:class:`controller.dqn_lambda.LearningController`) in the controller's
+place. An episode ends at a fall or after ``episode_length_s``; then robot and platform are
+reset to their initial state (FMI reset), as in the paper, and the next one starts.
+
+Outputs in ``--out``:
+
+* ``curve.csv``: one row per episode: ``episode, return, steps, end_time_s, success,
+  cop_err_true_mean_m, cop_err_filtered_mean_m, epsilon, loss, wall_s``;
+* ``curve.png``: return and mean CoP error per episode;
+* ``checkpoint.pt``: everything to continue exactly (network, optimiser, replay memory,
+  random generators), written every ``checkpoint_every`` episodes and at the end;
+  ``--resume`` continues from it;
+* ``weights.pt``: the trained Q-network and its configuration, what the ``hgp-dqn`` and
+  ``dqn`` controllers load (:mod:`controller.dqn`);
+* ``manifest.json``: command, profile, seed, counts, wall time, versions, SHA-256 of files.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import math
+import platform
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import torch
+
+from controller.dqn_lambda import DQNConfig, DQNLambda, LearningController
+from harness.errors import HarnessError
+from harness.io import write_csv_atomic, write_json_atomic
+
+log = logging.getLogger(__name__)
+
+WEIGHTS_FORMAT = "nao-harness-dqn-weights"
+WEIGHTS_VERSION = 1
+CURVE_COLUMNS = (
+    "episode",
+    "return",
+    "steps",
+    "end_time_s",
+    "success",
+    "cop_err_true_mean_m",
+    "cop_err_filtered_mean_m",
+    "epsilon",
+    "loss",
+    "wall_s",
+)
+RECORDED = ("plant.cop_x", "plant.cop_y", "sensors.cop_x", "sensors.cop_y", "plant.fallen")
+
+
+@dataclass(frozen=True)
+class TrainProfile:
+    """The training run: how many episodes of which scenario, and DQN(λ)'s settings."""
+
+    name: str
+    episodes: int
+    episode_length_s: float
+    max_steps: int  # a budget of control steps over the whole run (the run stops there)
+    fx: float = 0.0333
+    fy: float = 0.0333
+    mx: float = 20.0
+    my: float = 20.0
+    checkpoint_every: int = 10
+    dqn: DQNConfig = field(default_factory=DQNConfig)
+
+
+PROFILES: dict[str, TrainProfile] = {
+    # About ten minutes on 2 cores: up to 1500 episodes of at most one platform period
+    # (30 s) and 150 000 control steps in all (early episodes end at a fall within a second).
+    "quick": TrainProfile(
+        name="quick",
+        episodes=1500,
+        episode_length_s=30.0,
+        max_steps=150_000,
+        checkpoint_every=50,
+    ),
+    # The paper's Fig. 4: 322 episodes of up to 20 000 steps.
+    "paper": TrainProfile(
+        name="paper",
+        episodes=322,
+        episode_length_s=200.0,
+        max_steps=322 * 20_000,
+        checkpoint_every=5,
+        dqn=DQNConfig(epsilon_decay_steps=1_000_000),
+    ),
+}
+
+
+def get_profile(name: str) -> TrainProfile:
+    try:
+        return PROFILES[name]
+    except KeyError:
+        raise HarnessError(
+            f"unknown DQN profile {name!r}; known profiles: {', '.join(PROFILES)}"
+        ) from None
+
+
+def make_profile(
+    name: str, lam: float | None = None, use_hgp: bool = True, episodes: int | None = None
+) -> TrainProfile:
+    """A named profile with the command line's overrides (checked)."""
+    profile = get_profile(name)
+    dqn = replace(profile.dqn, use_hgp=use_hgp, lam=profile.dqn.lam if lam is None else lam)
+    if episodes is not None:
+        if episodes < 1:
+            raise HarnessError(f"--episodes {episodes!r} must be >= 1")
+        profile = replace(profile, episodes=episodes)
+    return replace(profile, dqn=dqn)
+
+
+def sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def episode_seed(seed: int, episode: int) -> int:
+    """The sensors' noise seed of one episode, derived from the run's seed."""
+    return int(np.random.SeedSequence([seed, episode, 0xE9]).generate_state(1)[0])
+
+
+# ---- the weights artifact -----------------------------------------------------------------------
+def save_weights(
+    path: Path, agent: DQNLambda, provenance: dict[str, Any], table_sha256: str | None
+) -> Path:
+    """The trained network and what it needs to be rebuilt (loads with weights_only=True)."""
+    payload = {
+        "format": WEIGHTS_FORMAT,
+        "version": WEIGHTS_VERSION,
+        "config": json.dumps(asdict(agent.config), sort_keys=True),
+        "cop_desired": list(agent.cop_desired),
+        "table_sha256": table_sha256 or "",
+        "provenance": json.dumps(provenance, sort_keys=True),
+        "q": agent.q.state_dict(),
+    }
+    return _torch_save_atomic(payload, path)
+
+
+def _torch_save_atomic(payload: dict[str, Any], path: Path) -> Path:
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save(payload, tmp)
+    tmp.replace(path)  # never a half-written file in place of a good one
+    return path
+
+
+# ---- one episode ---------------------------------------------------------------------------------
+def run_episode(trial: Any, agent: DQNLambda, scenario: Any, seed: int) -> dict[str, Any]:
+    """One training episode in the closed loop; returns its curve row (without wall time)."""
+    master, _ = trial.build(scenario, seed)
+    observer = master.observe(list(RECORDED))
+    steps_before = agent.steps
+    rewards_before = agent.reward_total
+    result = master.run()
+    frame = observer.to_dataframe()
+    controller = trial.controller
+    for component in master.components.values():
+        component.reset()
+    if not result.ok:
+        raise HarnessError(f"training episode failed: {result.reason}: {result.message}")
+    fallen = bool(frame["plant.fallen"].iloc[-1])
+    agent.end_episode(fallen, controller.last_state)
+    x_d, y_d = agent.cop_desired
+    err_true = np.hypot(frame["plant.cop_x"] - x_d, frame["plant.cop_y"] - y_d)
+    err_filt = np.hypot(frame["sensors.cop_x"] - x_d, frame["sensors.cop_y"] - y_d)
+    return {
+        "return": round(agent.reward_total - rewards_before, 6),
+        "steps": agent.steps - steps_before,
+        "end_time_s": round(float(result.time), 4),
+        "success": not fallen,
+        "cop_err_true_mean_m": float(err_true.mean()),
+        "cop_err_filtered_mean_m": float(err_filt.mean()),
+        "epsilon": round(agent.config.epsilon(agent.steps), 6),
+        "loss": agent.last_loss,
+    }
+
+
+# ---- the run ------------------------------------------------------------------------------------
+@dataclass
+class TrainResult:
+    out: Path
+    curve: pd.DataFrame
+    weights_path: Path
+    manifest: dict[str, Any]
+
+
+def load_table_for(profile: TrainProfile, table: Path | None) -> tuple[Any | None, str | None]:
+    """The reduced action table (hgp-dqn) and its SHA-256; none for DQN(λ) alone."""
+    if not profile.dqn.use_hgp:
+        return None, None
+    from controller.hgp import load_table, table_path
+
+    path = table_path(table)
+    return load_table(path), sha256(path)
+
+
+def train_dqn(
+    profile: TrainProfile,
+    seed: int,
+    out: Path | str,
+    resume: bool = False,
+    table: Path | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> TrainResult:
+    """Run (or continue) a training run; every artifact is written into ``out``."""
+    from harness.scenario import Scenario
+    from harness.trial import Trial, desired_cop
+
+    if seed < 0:
+        raise HarnessError(f"--seed {seed!r} must be >= 0")
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise HarnessError(f"--out {str(out)!r} exists and is not a folder")
+    checkpoint = out / "checkpoint.pt"
+    if resume and not checkpoint.is_file():
+        raise HarnessError(f"--resume: no checkpoint.pt in {str(out)!r} to continue from")
+    if not resume and checkpoint.exists():
+        raise HarnessError(
+            f"--out {str(out)!r} already holds a training run; use --resume or a new folder"
+        )
+    hgp_table, table_sha = load_table_for(profile, table)
+    settings = {"profile": asdict(profile), "seed": seed, "table_sha256": table_sha}
+    out.mkdir(parents=True, exist_ok=True)
+
+    trial = Trial("hold")  # the loop of a trial; its controller is replaced below
+    cop_d = desired_cop(trial.step)
+    torch.set_num_threads(1)  # a small network: one thread is fastest, and reproducible
+    agent = DQNLambda(profile.dqn, cop_d, hgp_table, seed=seed)
+    rows: list[dict[str, Any]] = []
+    start_episode = 0
+    wall_before = 0.0
+    if resume:
+        state = _load_checkpoint(checkpoint)
+        if _learning_settings(json.loads(state["settings"])) != _learning_settings(
+            json.loads(json.dumps(settings))
+        ):
+            raise HarnessError(
+                f"--resume: the checkpoint in {str(out)!r} was made with other settings "
+                "(profile, seed, λ, --no-hgp or table); use the same ones or a new folder"
+            )
+        agent.load_state_dict(state["agent"])
+        rows = json.loads(state["curve"])
+        start_episode = len(rows)
+        wall_before = float(state["wall_s"])
+    trial.controller = LearningController(agent, name="controller")
+    scenario = Scenario(
+        fx=profile.fx, fy=profile.fy, mx=profile.mx, my=profile.my,
+        duration=profile.episode_length_s, max_duration=profile.episode_length_s,
+    )  # fmt: skip
+    wall = time.perf_counter()
+    try:
+        for episode in range(start_episode, profile.episodes):
+            if agent.steps >= profile.max_steps:
+                log.info("step budget of %d reached after %d episodes", profile.max_steps,
+                         episode)  # fmt: skip
+                break
+            row = {"episode": episode, **run_episode(trial, agent, scenario,
+                                                     episode_seed(seed, episode))}  # fmt: skip
+            row["wall_s"] = round(wall_before + time.perf_counter() - wall, 3)
+            rows.append(row)
+            if progress is not None:
+                progress(episode + 1, profile.episodes)
+            if (episode + 1) % profile.checkpoint_every == 0:
+                _save_checkpoint(checkpoint, agent, settings, rows)
+    finally:
+        trial.close()
+    _save_checkpoint(checkpoint, agent, settings, rows)
+    curve = pd.DataFrame(rows, columns=list(CURVE_COLUMNS))
+    write_csv_atomic(curve, out / "curve.csv")
+    from harness.plots import learning_curve
+
+    learning_curve(curve, out / "curve.png", title=_title(profile))
+    command = (
+        f"harness train dqn --lambda {profile.dqn.lam:g} --profile {profile.name} --seed {seed}"
+        + ("" if profile.dqn.use_hgp else " --no-hgp")
+    )
+    provenance = {"command": command, **settings, "episodes_run": len(rows)}
+    weights = save_weights(out / "weights.pt", agent, provenance, table_sha)
+    total_wall = float(rows[-1]["wall_s"]) if rows else 0.0
+    manifest = {
+        "command": command,
+        **settings,
+        "episodes_run": len(rows),
+        "steps": agent.steps,
+        "updates": agent.updates,
+        "refreshes": agent.refreshes,
+        "memory": len(agent.memory),
+        "successes": int(sum(bool(r["success"]) for r in rows)),
+        "wall_s": round(total_wall, 2),
+        "steps_per_s": round(agent.steps / total_wall, 1) if total_wall > 0 else math.nan,
+        "files": {"weights.pt": sha256(weights), "curve.csv": sha256(out / "curve.csv")},
+        "versions": {
+            "python": platform.python_version(),
+            "torch": torch.__version__,
+            "numpy": np.__version__,
+        },
+    }
+    write_json_atomic(manifest, out / "manifest.json")
+    return TrainResult(out, curve, weights, manifest)
+
+
+def _learning_settings(settings: dict[str, Any]) -> dict[str, Any]:
+    """What decides the learning; the episode count and step budget only say when to stop,
+    so a resumed run may extend them."""
+    profile = {k: v for k, v in settings["profile"].items() if k not in ("episodes", "max_steps")}
+    return {**settings, "profile": profile}
+
+
+def _title(profile: TrainProfile) -> str:
+    which = "HGP + DQN(λ)" if profile.dqn.use_hgp else "DQN(λ) alone"
+    return (
+        f"{which}, λ = {profile.dqn.lam:g}: {profile.fx:g} Hz / {profile.mx:g}° roll, "
+        f"{profile.fy:g} Hz / {profile.my:g}° pitch"
+    )
+
+
+def _save_checkpoint(
+    path: Path, agent: DQNLambda, settings: dict[str, Any], rows: list[dict[str, Any]]
+) -> None:
+    payload = {
+        "format": "nao-harness-dqn-checkpoint",
+        "settings": json.dumps(settings, sort_keys=True),
+        "agent": agent.state_dict(),
+        "curve": json.dumps(rows),
+        "wall_s": float(rows[-1]["wall_s"]) if rows else 0.0,
+    }
+    _torch_save_atomic(payload, path)
+
+
+def _load_checkpoint(path: Path) -> dict[str, Any]:
+    try:
+        state = torch.load(path, weights_only=True)
+    except Exception as exc:
+        raise HarnessError(
+            f"checkpoint {str(path)!r} is not readable ({type(exc).__name__})"
+        ) from None
+    if not isinstance(state, dict) or state.get("format") != "nao-harness-dqn-checkpoint":
+        raise HarnessError(f"{str(path)!r} is not a DQN(λ) checkpoint")
+    return state
+
+
+__all__ = [
+    "CURVE_COLUMNS",
+    "PROFILES",
+    "TrainProfile",
+    "TrainResult",
+    "get_profile",
+    "make_profile",
+    "save_weights",
+    "train_dqn",
+]

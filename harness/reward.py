@@ -1,0 +1,47 @@
+"""The paper's reward (Section 4.1), defined once for DQN(λ) and for the trial logs.
+
+* −10 at a fall;
+* +10 while the CoP is inside the stable region S_s: the desired CoP ± 0.005 m fore-aft
+  (x) and ± 0.010 m lateral (y) (the paper's X ± 0.01, Y ± 0.005 in its frame, DESIGN.md);
+* otherwise exp(−½ (S − S_d)ᵀ Ψ⁻¹ (S − S_d)) with Ψ = 0.5·I.
+
+S_d holds the desired CoP and zero ankle rates. The ankle angles are not part of it: the
+paper leaves them out of the desired state because they have to follow the platform's tilt
+("joint angles were not considered as part of the desired state"), and asks only that the
+rates be small.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+STABLE_HALF_WIDTHS_M: tuple[float, float] = (0.005, 0.010)  # fore-aft x, lateral y
+REWARD_FALL = -10.0
+REWARD_STABLE = 10.0
+PSI = 0.5  # Ψ = 0.5·I of the Gaussian term
+
+
+def in_stable_region(dx: np.ndarray | float, dy: np.ndarray | float) -> np.ndarray | bool:
+    """Whether a CoP error (dx fore-aft, dy lateral, m) is inside the stable region."""
+    return (np.abs(dx) <= STABLE_HALF_WIDTHS_M[0]) & (np.abs(dy) <= STABLE_HALF_WIDTHS_M[1])
+
+
+def rewards(
+    dx: np.ndarray | float,
+    dy: np.ndarray | float,
+    qd_ap: np.ndarray | float,
+    qd_ar: np.ndarray | float,
+    fallen: np.ndarray | bool,
+    psi: float = PSI,
+    stable: float = REWARD_STABLE,
+    fall: float = REWARD_FALL,
+) -> np.ndarray:
+    """The reward of arriving in each state (arrays of equal length, or scalars)."""
+    d2 = dx * dx + dy * dy + qd_ap * qd_ap + qd_ar * qd_ar
+    r = np.exp(-0.5 * d2 / psi)
+    r = np.where(in_stable_region(dx, dy), stable, r)
+    return np.where(fallen, fall, r)
+
+
+__all__ = ["PSI", "REWARD_FALL", "REWARD_STABLE", "STABLE_HALF_WIDTHS_M", "in_stable_region",
+           "rewards"]  # fmt: skip
