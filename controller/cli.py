@@ -42,6 +42,9 @@ import click
     help="HGP reduced action table (default: as the hgp controller finds it).",
 )
 @click.option("--episodes", default=None, type=int, help="Override the profile's episode count.")
+@click.option(
+    "--max-steps", default=None, type=int, help="Override the profile's budget of control steps."
+)
 def dqn(
     lam: float | None,
     profile: str,
@@ -51,12 +54,15 @@ def dqn(
     no_hgp: bool,
     table: Path | None,
     episodes: int | None,
+    max_steps: int | None,
 ) -> None:
     """Train DQN(λ) on the co-simulated robot (with the HGP's reduced action sets unless
     --no-hgp); the `hgp-dqn` and `dqn` controllers load the weights it writes."""
     from controller.dqn_train import make_profile, train_dqn
 
-    settings = make_profile(profile, lam=lam, use_hgp=not no_hgp, episodes=episodes)
+    settings = make_profile(
+        profile, lam=lam, use_hgp=not no_hgp, episodes=episodes, max_steps=max_steps
+    )
     result = train_dqn(settings, seed, out, resume=resume, table=table)
     m = result.manifest
     click.echo(

@@ -26,7 +26,7 @@ import numpy as np
 import torch
 
 from controller.base import Controller
-from controller.dqn_lambda import ActionSets, DQNConfig, QNetwork
+from controller.dqn_lambda import ActionSets, DQNConfig, QNetwork, greedy_action
 from controller.dqn_train import WEIGHTS_FORMAT, WEIGHTS_VERSION, sha256
 from controller.ik import ACTIONS, AnkleOffset, ik_targets
 from harness.errors import HarnessError
@@ -112,7 +112,6 @@ class _GreedyQController(Controller):
                     f"{str(self.weights_file)!r} were trained with"
                 )
         self.sets = ActionSets(hgp_table)
-        self._members = [torch.from_numpy(m) for m in self.sets.members]
         self.offset = AnkleOffset()
 
     def on_start(self) -> None:
@@ -120,10 +119,7 @@ class _GreedyQController(Controller):
 
     def decide(self, state: np.ndarray) -> int:
         """The greedy action index for S (what one control step costs, benchmarked)."""
-        members = self._members[self.sets.index(state)]
-        with torch.inference_mode():
-            q = self.q(torch.from_numpy(np.asarray(state, dtype=np.float32))[None])[0]
-            return int(members[int(torch.argmax(q[members]))])
+        return greedy_action(self.q, self.sets, state, self.sets.index(state))
 
     def control(self, t: float, state: np.ndarray) -> Mapping[str, float]:
         pitch, roll = ACTIONS[self.decide(state)]

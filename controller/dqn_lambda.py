@@ -179,10 +179,19 @@ class ActionSets:
             for i, m in enumerate(self.members):
                 masks[i, torch.from_numpy(m)] = True
             self.masks = masks
+        self.member_tensors = [torch.from_numpy(m) for m in self.members]
 
     def index(self, state: np.ndarray) -> int:
         """Which set applies to S: the nearest grid state of [q_Ap, q̇_Ap, q_Ar, q̇_Ar]."""
         return 0 if self.table is None else self.table.nearest_state(state[2:6])
+
+
+def greedy_action(q: QNetwork, sets: ActionSets, state: np.ndarray, set_index: int) -> int:
+    """argmax of Q(S, a) over the actions of set ``set_index`` (ties: the first listed)."""
+    members = sets.member_tensors[set_index]
+    with torch.inference_mode():
+        values = q(torch.from_numpy(np.asarray(state, dtype=np.float32))[None])[0]
+        return int(members[int(torch.argmax(values[members]))])
 
 
 def masked_max(q: torch.Tensor, masks: torch.Tensor) -> torch.Tensor:
@@ -275,10 +284,7 @@ class DQNLambda:
     def greedy(self, state: np.ndarray, set_index: int | None = None) -> int:
         """argmax over the state's action set of Q(S, a)."""
         i = self.sets.index(state) if set_index is None else set_index
-        with torch.inference_mode():
-            q = self.q(torch.as_tensor(state, dtype=torch.float32)[None])[0]
-        members = self.sets.members[i]
-        return int(members[int(torch.argmax(q[torch.from_numpy(members)]))])
+        return greedy_action(self.q, self.sets, state, i)
 
     def act(self, state: np.ndarray) -> int:
         """ε-greedy within the action set of S (Algorithm 2, line 11), then one learning step."""

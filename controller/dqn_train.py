@@ -107,15 +107,22 @@ def get_profile(name: str) -> TrainProfile:
 
 
 def make_profile(
-    name: str, lam: float | None = None, use_hgp: bool = True, episodes: int | None = None
+    name: str,
+    lam: float | None = None,
+    use_hgp: bool = True,
+    episodes: int | None = None,
+    max_steps: int | None = None,
 ) -> TrainProfile:
     """A named profile with the command line's overrides (checked)."""
     profile = get_profile(name)
     dqn = replace(profile.dqn, use_hgp=use_hgp, lam=profile.dqn.lam if lam is None else lam)
+    for option, value in (("--episodes", episodes), ("--max-steps", max_steps)):
+        if value is not None and value < 1:
+            raise HarnessError(f"{option} {value!r} must be >= 1")
     if episodes is not None:
-        if episodes < 1:
-            raise HarnessError(f"--episodes {episodes!r} must be >= 1")
         profile = replace(profile, episodes=episodes)
+    if max_steps is not None:
+        profile = replace(profile, max_steps=max_steps)
     return replace(profile, dqn=dqn)
 
 
@@ -282,10 +289,7 @@ def train_dqn(
     from harness.plots import learning_curve
 
     learning_curve(curve, out / "curve.png", title=_title(profile))
-    command = (
-        f"harness train dqn --lambda {profile.dqn.lam:g} --profile {profile.name} --seed {seed}"
-        + ("" if profile.dqn.use_hgp else " --no-hgp")
-    )
+    command = _command(profile, seed)
     provenance = {"command": command, **settings, "episodes_run": len(rows)}
     weights = save_weights(out / "weights.pt", agent, provenance, table_sha)
     total_wall = float(rows[-1]["wall_s"]) if rows else 0.0
@@ -309,6 +313,20 @@ def train_dqn(
     }
     write_json_atomic(manifest, out / "manifest.json")
     return TrainResult(out, curve, weights, manifest)
+
+
+def _command(profile: TrainProfile, seed: int) -> str:
+    """The command line that makes this run (the named profile plus its overrides)."""
+    named = PROFILES.get(profile.name)
+    words = [f"harness train dqn --lambda {profile.dqn.lam:g} --profile {profile.name}"]
+    words.append(f"--seed {seed}")
+    if not profile.dqn.use_hgp:
+        words.append("--no-hgp")
+    if named is None or profile.episodes != named.episodes:
+        words.append(f"--episodes {profile.episodes}")
+    if named is None or profile.max_steps != named.max_steps:
+        words.append(f"--max-steps {profile.max_steps}")
+    return " ".join(words)
 
 
 def _learning_settings(settings: dict[str, Any]) -> dict[str, Any]:

@@ -153,15 +153,21 @@ cli.add_command(bandwidth)
 cli.add_command(magnitude)
 cli.add_command(frequency_scan)
 
+from harness.reproduce.cli import reproduce  # noqa: E402 - after cli
+
+cli.add_command(reproduce)
+
 
 @cli.group()
 def train() -> None:
-    """Train the learned parts of a controller (the hierarchical GP action table)."""
+    """Train the learned parts of a controller: the HGP action table, then DQN(λ)."""
 
 
+from controller.cli import dqn as _train_dqn  # noqa: E402 - registered under `harness train`
 from gp.cli import hgp as _train_hgp  # noqa: E402 - registered under `harness train`
 
 train.add_command(_train_hgp)
+train.add_command(_train_dqn)
 
 
 def main(argv: list[str] | None = None) -> None:

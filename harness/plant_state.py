@@ -133,7 +133,13 @@ class StateReader:
         fsr = np.array([obj_out(k, _FORCE) for k in self._contacts]) @ normal
         total = float(fsr.sum())
         pts = local[:8]
-        cop = (fsr @ pts[:, :2]) / total if total > 1e-9 else np.full(2, np.nan)
+        # The true CoP from the compressive forces only: a compliant contact's damping can
+        # pull for a moment as a point lifts off, and with the load nearly gone such a
+        # negative force in the sum flung the CoP metres away. Clamped, the CoP is always a
+        # convex combination of the contact points, inside the support polygon.
+        load = np.maximum(fsr, 0.0)
+        pressed = float(load.sum())
+        cop = (load @ pts[:, :2]) / pressed if pressed > 1e-9 else np.full(2, np.nan)
         # z axes of torso and feet: the third column of each orientation
         trunk_axis = R4[1, 2::3]
         foot_cos = R4[2:, 2::3] @ normal

@@ -52,7 +52,7 @@ class Common:
         }
 
 
-def _float(text: str | None, option: str) -> float | None:
+def positive_float(text: str | None, option: str) -> float | None:
     if text is None:
         return None
     try:
@@ -62,7 +62,7 @@ def _float(text: str | None, option: str) -> float | None:
     return ranges.positive(value, option)
 
 
-def _check_controller(controller: str) -> None:
+def check_controller(controller: str) -> None:
     if controller.lower().endswith(".fmu"):
         if not Path(controller).is_file():
             raise HarnessError(f"--controller {controller!r}: no such FMU file")
@@ -72,20 +72,9 @@ def _check_controller(controller: str) -> None:
     load_class(controller)
 
 
-def common_options(f: Callable) -> Callable:
-    options = [
-        click.option(
-            "--controller",
-            default="hold",
-            show_default=True,
-            help="Registered controller name (see `harness controllers`) or a path to an FMU.",
-        ),
-        click.option(
-            "--seeds", default=10, show_default=True, type=int, help="Seeds per cell (>= 1)."
-        ),
-        click.option(
-            "--first-seed", default=0, show_default=True, type=int, help="The first seed."
-        ),
+def duration_option_list() -> list[Callable]:
+    """--duration and --max-duration: the trial length (shared with `harness reproduce`)."""
+    return [
         click.option(
             "--duration",
             default=None,
@@ -97,9 +86,12 @@ def common_options(f: Callable) -> Callable:
             show_default=True,
             help="Cap of the default trial length (s).",
         ),
-        click.option(
-            "--out", type=click.Path(path_type=Path), default=None, help="New output folder."
-        ),
+    ]
+
+
+def executor_option_list() -> list[Callable]:
+    """--resume and where trials run (shared with `harness reproduce`)."""
+    return [
         click.option(
             "--resume",
             type=click.Path(path_type=Path),
@@ -135,18 +127,59 @@ def common_options(f: Callable) -> Callable:
         ),
         click.option("--quiet", is_flag=True, help="No progress bar."),
     ]
+
+
+def apply_options(f: Callable, options: list[Callable]) -> Callable:
+    """Decorate ``f`` with ``options``, the first one first in ``--help``."""
     for option in reversed(options):
         f = option(f)
     return f
 
 
-def _common(kw: dict[str, Any]) -> Common:
-    seeds = kw.pop("seeds")
-    first = kw.pop("first_seed")
-    if seeds < 1:
-        raise HarnessError(f"--seeds {seeds} must be >= 1")
+def common_options(f: Callable) -> Callable:
+    options = [
+        click.option(
+            "--controller",
+            default="hold",
+            show_default=True,
+            help="Registered controller name (see `harness controllers`) or a path to an FMU.",
+        ),
+        click.option(
+            "--seeds", default=10, show_default=True, type=int, help="Seeds per cell (>= 1)."
+        ),
+        click.option(
+            "--first-seed", default=0, show_default=True, type=int, help="The first seed."
+        ),
+        *duration_option_list(),
+        click.option(
+            "--out", type=click.Path(path_type=Path), default=None, help="New output folder."
+        ),
+        *executor_option_list(),
+    ]
+    return apply_options(f, options)
+
+
+def check_seeds(count: int, first: int, first_option: str = "--first-seed") -> list[int]:
+    """The seeds ``first, first + 1, ...`` (``count`` of them), checked."""
+    if count < 1:
+        raise HarnessError(f"--seeds {count} must be >= 1")
     if first < 0:
-        raise HarnessError(f"--first-seed {first} must be >= 0")
+        raise HarnessError(f"{first_option} {first} must be >= 0")
+    return list(range(first, first + count))
+
+
+def duration_fields(kw: dict[str, Any]) -> dict[str, Any]:
+    """Pop and check the options of :func:`duration_option_list`: Common's fields."""
+    max_duration = positive_float(kw.pop("max_duration"), "--max-duration")
+    assert max_duration is not None
+    return {
+        "duration": positive_float(kw.pop("duration"), "--duration"),
+        "max_duration": max_duration,
+    }
+
+
+def executor_fields(kw: dict[str, Any]) -> dict[str, Any]:
+    """Pop and check the options of :func:`executor_option_list`: Common's fields."""
     workers = kw.pop("workers")
     if workers is not None and workers < 1:
         raise HarnessError(f"--workers {workers} must be >= 1")
@@ -154,24 +187,24 @@ def _common(kw: dict[str, Any]) -> Common:
     scheduler = kw.pop("scheduler")
     if scheduler is not None and executor != "dask":
         raise HarnessError("--scheduler needs --executor dask")
+    return {
+        "resume": kw.pop("resume"),
+        "executor": executor,
+        "workers": workers,
+        "scheduler": scheduler,
+        "connect_timeout": positive_float(kw.pop("connect_timeout"), "--connect-timeout"),
+        "log_trials": kw.pop("log_trials"),
+        "quiet": kw.pop("quiet"),
+    }
+
+
+def _common(kw: dict[str, Any]) -> Common:
+    seeds = check_seeds(kw.pop("seeds"), kw.pop("first_seed"))
+    executor = executor_fields(kw)
     controller = kw.pop("controller")
-    _check_controller(controller)
-    max_duration = _float(kw.pop("max_duration"), "--max-duration")
-    assert max_duration is not None
-    return Common(
-        controller=controller,
-        seeds=list(range(first, first + seeds)),
-        duration=_float(kw.pop("duration"), "--duration"),
-        max_duration=max_duration,
-        out=kw.pop("out"),
-        resume=kw.pop("resume"),
-        executor=executor,
-        workers=workers,
-        scheduler=scheduler,
-        connect_timeout=_float(kw.pop("connect_timeout"), "--connect-timeout"),
-        log_trials=kw.pop("log_trials"),
-        quiet=kw.pop("quiet"),
-    )
+    check_controller(controller)
+    durations = duration_fields(kw)
+    return Common(controller=controller, seeds=seeds, out=kw.pop("out"), **durations, **executor)
 
 
 @contextlib.contextmanager
@@ -259,12 +292,12 @@ def run_sweep(
     )
 
 
-def _seeds(common: Common) -> str:
+def seeds_label(common: Common) -> str:
     n = len(common.seeds)
     return f"{n} seed" if n == 1 else f"{n} seeds"
 
 
-def _grid(common: Common, fxs: list[float], fys: list[float], mx: float, my: float) -> Any:
+def grid_for(common: Common, fxs: list[float], fys: list[float], mx: float, my: float) -> Any:
     from harness.sweeps.bandwidth import Grid
 
     return Grid(
@@ -308,7 +341,7 @@ def bandwidth(**kw: Any) -> None:
     if coarse < 1:
         raise HarnessError(f"--coarse-step {coarse} must be >= 1")
     common = _common(kw)
-    grid = _grid(common, fxs, fys, mx, my)
+    grid = grid_for(common, fxs, fys, mx, my)
     config = {"fx_hz": fxs, "fy_hz": fys, "mx_deg": mx, "my_deg": my, "adaptive": adaptive}
     if adaptive:
         config["coarse_step"] = coarse
@@ -329,12 +362,27 @@ def bandwidth(**kw: Any) -> None:
         written = [write_csv_atomic(cells, store.root / "cells.csv")]
         title = (
             f"{common.controller}: success rate, $m_x$ = {mx:g}°, $m_y$ = {my:g}°, "
-            f"{_seeds(common)}" + (" (adaptive)" if adaptive else "")
+            f"{seeds_label(common)}" + (" (adaptive)" if adaptive else "")
         )
         written.append(bandwidth_map(cells, store.root / "bandwidth.png", title))
         return [store.root / "trials.csv", *written, store.root / "manifest.json"]
 
     run_sweep("bandwidth", common, config, drive, finish)
+
+
+def search_magnitudes(other_text: str, tol_text: str, top_text: str) -> tuple[float, float, float]:
+    """--other-deg, --tol-deg and --max-deg of a magnitude search, checked (deg)."""
+    from harness.scenario import MAX_MAGNITUDE_DEG
+
+    other = ranges.magnitude(other_text, "--other-deg")
+    tol = positive_float(tol_text, "--tol-deg")
+    top = ranges.magnitude(top_text, "--max-deg")
+    if top <= 0:
+        raise HarnessError(f"--max-deg {top:g} must be > 0 (at most {MAX_MAGNITUDE_DEG:g})")
+    assert tol is not None
+    if tol >= top:
+        raise HarnessError(f"--tol-deg {tol:g} must be smaller than --max-deg {top:g}")
+    return other, tol, top
 
 
 @click.command(short_help="Largest magnitude with 100 % success per cell (paper Fig 9).")
@@ -359,24 +407,15 @@ def magnitude(**kw: Any) -> None:
     above a magnitude where it fell), manifest.json and the maps magnitude_<axis>.png and
     magnitude_<axis>_3d.png.
     """
-    from harness.scenario import MAX_MAGNITUDE_DEG
-
     axis = kw.pop("axis")
     fxs = ranges.frequencies(kw.pop("fx"), "--fx")
     fys = ranges.frequencies(kw.pop("fy"), "--fy")
-    other = ranges.magnitude(kw.pop("other_deg"), "--other-deg")
-    tol = _float(kw.pop("tol_deg"), "--tol-deg")
-    top = ranges.magnitude(kw.pop("max_deg"), "--max-deg")
-    if top <= 0:
-        raise HarnessError(f"--max-deg {top:g} must be > 0 (at most {MAX_MAGNITUDE_DEG:g})")
-    assert tol is not None
-    if tol >= top:
-        raise HarnessError(f"--tol-deg {tol:g} must be smaller than --max-deg {top:g}")
+    other, tol, top = search_magnitudes(kw.pop("other_deg"), kw.pop("tol_deg"), kw.pop("max_deg"))
     common = _common(kw)
     from harness.sweeps.magnitude import MagnitudeConfig, run_search
 
     search = MagnitudeConfig(axis=axis, other_deg=other, tol_deg=tol, max_deg=top)
-    grid = _grid(common, fxs, fys, math.nan, math.nan)
+    grid = grid_for(common, fxs, fys, math.nan, math.nan)
     config = {
         "axis": axis,
         "fx_hz": fxs,
@@ -394,7 +433,7 @@ def magnitude(**kw: Any) -> None:
         other_name = "m_x" if axis == "pitch" else "m_y"
         title = (
             f"{common.controller}: largest {axis} magnitude with 100 % success "
-            f"(${other_name}$ = {other:g}°, {_seeds(common)})"
+            f"(${other_name}$ = {other:g}°, {seeds_label(common)})"
         )
         written += magnitude_maps(
             cells, store.root / f"magnitude_{axis}.png", store.root / f"magnitude_{axis}_3d.png",
@@ -437,7 +476,7 @@ def frequency_scan(**kw: Any) -> None:
         raise HarnessError(f"--samples {n_samples} must be >= 1")
     common = _common(kw)
     cells = pairs(fxs, fys)
-    grid = _grid(common, fxs, fys or fxs, mx, my)
+    grid = grid_for(common, fxs, fys or fxs, mx, my)
     config = {
         "fx_hz": fxs,
         "fy_hz": "same" if same else fys,
@@ -453,7 +492,7 @@ def frequency_scan(**kw: Any) -> None:
         written = [write_csv_atomic(table, store.root / "cells.csv")]
         title = (
             f"{common.controller}: CoP per frequency, $m_x$ = {mx:g}°, $m_y$ = {my:g}°, "
-            f"{_seeds(common)}"
+            f"{seeds_label(common)}"
         )
         written.append(cop_scatter(store.samples(), table, store.root / "cop_scatter.png", title))
         return [store.root / "trials.csv", store.root / "cop_samples.csv", *written,

@@ -1,0 +1,299 @@
+"""``harness reproduce fig4b`` and ``fig5``: learning curves over seeds (paper, Figs. 4b, 5c).
+
+* **fig4b**: HGP + DQN(λ) for λ ∈ {0, 0.6, 0.8}, each over ``--seeds`` training seeds; the
+  mean true CoP error per episode with the band from the best to the worst seed.
+* **fig5**: the hybrid (HGP + DQN(λ), λ = 0.6) against DQN(λ) alone (all 121 actions) and
+  HGP only (the ``hgp`` controller, which does not learn: its curve is what the table alone
+  gives, episode by episode, with the same episode seeds).
+
+Every training run is an ordinary ``harness train dqn`` run (:func:`controller.dqn_train.
+train_dqn`) in ``OUT/runs/<label>-seed<N>/``; a run already there is continued, not redone,
+so an interrupted figure resumes where it stopped. Runs are independent and go to
+``--workers`` processes. ``OUT/<figure>.csv`` holds every episode of every run
+(``label, lam, use_hgp, seed, episode, return, steps, end_time_s, success,
+cop_err_true_mean_m, cop_err_filtered_mean_m``), ``OUT/<figure>.png`` the curves.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import multiprocessing as mp
+import queue
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import click
+import pandas as pd
+
+from harness.errors import HarnessError
+from harness.io import write_csv_atomic, write_json_atomic
+from harness.reproduce.cli import default_out, resolve_scale, scale_option
+from harness.sweeps.executors import local_cpus, pin_process
+
+COLUMNS = (
+    "label",
+    "lam",
+    "use_hgp",
+    "seed",
+    "episode",
+    "return",
+    "steps",
+    "end_time_s",
+    "success",
+    "cop_err_true_mean_m",
+    "cop_err_filtered_mean_m",
+)
+HYBRID, DQN_ALONE, HGP_ONLY = "HGP + DQN(λ)", "DQN(λ) alone", "HGP only"
+
+
+@dataclass(frozen=True)
+class LearningScale:
+    """Sizes of a learning-curve figure."""
+
+    seeds: int
+    episodes: int
+    episode_length_s: float
+
+
+SCALES: dict[str, LearningScale] = {
+    # Minutes on 2 cores: early episodes end at a fall within about a second.
+    "quick": LearningScale(seeds=5, episodes=40, episode_length_s=30.0),
+    # The paper: 40 trials of 322 episodes of up to 20 000 steps (Fig. 4b, 5c).
+    "paper": LearningScale(seeds=40, episodes=322, episode_length_s=200.0),
+}
+
+
+@dataclass(frozen=True)
+class Run:
+    """One curve of one seed: a training run, or HGP only evaluated episode by episode."""
+
+    label: str
+    lam: float
+    use_hgp: bool
+    learns: bool
+    seed: int
+
+    @property
+    def folder(self) -> str:
+        name = self.label.replace(" + ", "-").replace(" ", "-").replace("(λ)", "")
+        return f"{name.lower()}-lam{self.lam:g}-seed{self.seed}"
+
+
+def _profile(run: Run, scale: LearningScale) -> Any:
+    from controller.dqn_train import make_profile
+
+    profile = make_profile("quick", lam=run.lam, use_hgp=run.use_hgp, episodes=scale.episodes)
+    return replace(
+        profile,
+        episode_length_s=scale.episode_length_s,
+        max_steps=scale.episodes * math.ceil(scale.episode_length_s / 0.01),
+    )
+
+
+def run_one(run: Run, scale: LearningScale, root: Path) -> pd.DataFrame:
+    """The curve of one run (trained or continued in ``root``), in :data:`COLUMNS`."""
+    out = root / "runs" / run.folder
+    profile = _profile(run, scale)
+    if run.learns:
+        from controller.dqn_train import train_dqn
+
+        done = out / "manifest.json"
+        if done.is_file() and json.loads(done.read_text())["episodes_run"] >= scale.episodes:
+            curve = pd.read_csv(out / "curve.csv")
+        else:
+            curve = train_dqn(
+                profile, run.seed, out, resume=(out / "checkpoint.pt").is_file()
+            ).curve
+    else:
+        curve = _hgp_only(profile, run.seed, out)
+    curve = curve.assign(label=run.label, lam=run.lam, use_hgp=run.use_hgp, seed=run.seed)
+    return curve[list(COLUMNS)]
+
+
+def _hgp_only(profile: Any, seed: int, out: Path) -> pd.DataFrame:
+    """The ``hgp`` controller on the training scenario, one trial per episode seed."""
+    from controller.dqn_train import episode_seed
+    from harness.mcap_log import reward
+    from harness.scenario import Scenario
+    from harness.trial import Trial
+
+    path = out / "curve.csv"
+    if path.is_file():
+        curve = pd.read_csv(path)
+        if len(curve) >= profile.episodes:
+            return curve.iloc[: profile.episodes]
+    scenario = Scenario(
+        fx=profile.fx, fy=profile.fy, mx=profile.mx, my=profile.my,
+        duration=profile.episode_length_s, max_duration=profile.episode_length_s,
+    )  # fmt: skip
+    trial = Trial("hgp")
+    rows = []
+    try:
+        for episode in range(profile.episodes):
+            result = trial.run(scenario, seed=episode_seed(seed, episode))
+            s = result.summary
+            r, _ = reward(result.timeseries)
+            rows.append(
+                {
+                    "episode": episode,
+                    # Rewards of arriving in each recorded state after the first, as in
+                    # training (a fall's -10 is the last recorded state's).
+                    "return": float(r[1:].sum()),
+                    "steps": len(result.timeseries) - 1,
+                    "end_time_s": s["end_time_s"],
+                    "success": s["success"],
+                    "cop_err_true_mean_m": s["cop_err_true_mean_m"],
+                    "cop_err_filtered_mean_m": s["cop_err_filtered_mean_m"],
+                }
+            )
+    finally:
+        trial.close()
+    out.mkdir(parents=True, exist_ok=True)
+    curve = pd.DataFrame(rows)
+    write_csv_atomic(curve, path)
+    return curve
+
+
+def run_figure(name: str, runs: list[Run], scale: LearningScale, out: Path, workers: int) -> Path:
+    """Every run (in parallel), then ``OUT/<name>.csv`` and ``OUT/<name>.png``."""
+    from harness.plots import learning_curves
+
+    out.mkdir(parents=True, exist_ok=True)
+    if workers > 1 and len(runs) > 1:
+        ctx = mp.get_context("spawn")
+        cpus: Any = ctx.Queue()
+        for cpu in local_cpus() * workers:
+            cpus.put(cpu)
+        with ProcessPoolExecutor(workers, ctx, initializer=_pin_worker, initargs=(cpus,)) as pool:
+            parts = list(pool.map(run_one, runs, [scale] * len(runs), [out] * len(runs)))
+    else:
+        parts = [run_one(r, scale, out) for r in runs]
+    table = pd.concat(parts, ignore_index=True)
+    write_csv_atomic(table, out / f"{name}.csv")
+    what = "Fig. 4b: HGP + DQN(λ) for several λ" if name == "fig4b" else "Fig. 5c: methods"
+    title = (
+        f"{what}; {len(set(r.seed for r in runs))} seeds, episodes of up to "
+        f"{scale.episode_length_s:g} s at 0.0333 Hz, 20° on both axes"
+    )
+    learning_curves(table, out / f"{name}.png", "cop_err_true_mean_m",
+                    "mean CoP error per episode, true (m)", title=title)  # fmt: skip
+    write_json_atomic(
+        {"figure": name, "scale": scale.__dict__, "runs": [r.folder for r in runs]},
+        out / "manifest.json",
+    )
+    return out / f"{name}.csv"
+
+
+def _pin_worker(cpus: Any) -> None:
+    """One CPU per worker: the plant's solver thread runs on its caller's CPU, and two
+    workers that happened to start on the same CPU would share it for the whole run."""
+    with contextlib.suppress(queue.Empty):
+        pin_process(cpus.get(timeout=1.0))
+
+
+def _checked(scale_name: str, seeds: int | None, seed: int, episodes: int | None, workers: int):
+    if seeds is not None and seeds < 1:
+        raise HarnessError(f"--seeds {seeds!r} must be >= 1")
+    if episodes is not None and episodes < 1:
+        raise HarnessError(f"--episodes {episodes!r} must be >= 1")
+    if seed < 0:
+        raise HarnessError(f"--seed {seed!r} must be >= 0")
+    if workers < 1:
+        raise HarnessError(f"--workers {workers!r} must be >= 1")
+    return resolve_scale(scale_name, SCALES, seeds=seeds, episodes=episodes)
+
+
+def _check_out(out: Path) -> None:
+    if out.exists() and not out.is_dir():
+        raise HarnessError(f"--out {str(out)!r} exists and is not a folder")
+
+
+def _options(name: str):
+    def decorate(f):
+        for option in reversed(
+            [
+                scale_option,
+                click.option("--seeds", type=int, default=None,
+                             help="Training seeds per curve (default: the scale's)."),
+                click.option("--seed", type=int, default=0, show_default=True,
+                             help="First seed."),
+                click.option("--episodes", type=int, default=None,
+                             help="Episodes per run (default: the scale's)."),
+                click.option("--workers", type=int, default=2, show_default=True,
+                             help="Runs in parallel (processes)."),
+                click.option("--out", type=click.Path(path_type=Path),
+                             default=default_out(name), show_default=True,
+                             help="Folder for the runs, the CSV and the PNG."),
+            ]
+        ):  # fmt: skip
+            f = option(f)
+        return f
+
+    return decorate
+
+
+@click.command("fig4b")
+@_options("fig4b")
+@click.option("--lambdas", default="0,0.6,0.8", show_default=True, help="Comma-separated λ values.")
+def fig4b(
+    scale: str, seeds: int | None, seed: int, episodes: int | None, workers: int, out: Path,
+    lambdas: str,
+) -> None:  # fmt: skip
+    """Learning curves of HGP + DQN(λ) for several λ over seeds (paper, Fig. 4b)."""
+    sizes = _checked(scale, seeds, seed, episodes, workers)
+    lams = _lambdas(lambdas)
+    _check_out(out)
+    _check_table()
+    runs = [
+        Run(HYBRID + f", λ = {lam:g}", lam, True, True, s)
+        for lam in lams
+        for s in range(seed, seed + sizes.seeds)
+    ]
+    click.echo(f"{run_figure('fig4b', runs, sizes, out, workers)}: {len(runs)} runs")
+
+
+@click.command("fig5")
+@_options("fig5")
+@click.option("--lambda", "lam", type=float, default=0.6, show_default=True, help="λ.")
+def fig5(
+    scale: str, seeds: int | None, seed: int, episodes: int | None, workers: int, out: Path,
+    lam: float,
+) -> None:  # fmt: skip
+    """Hybrid against DQN(λ) alone and HGP only, over seeds (paper, Fig. 5c)."""
+    sizes = _checked(scale, seeds, seed, episodes, workers)
+    _lambdas(str(lam))
+    _check_out(out)
+    _check_table()
+    methods = ((HYBRID, True, True), (DQN_ALONE, False, True), (HGP_ONLY, True, False))
+    runs = [
+        Run(label, lam, use_hgp, learns, s)
+        for label, use_hgp, learns in methods
+        for s in range(seed, seed + sizes.seeds)
+    ]
+    click.echo(f"{run_figure('fig5', runs, sizes, out, workers)}: {len(runs)} runs")
+
+
+def _lambdas(text: str) -> list[float]:
+    values = []
+    for part in text.split(","):
+        try:
+            value = float(part)
+        except ValueError:
+            raise HarnessError(f"λ {part.strip()!r} is not a number") from None
+        if not 0.0 <= value <= 1.0:
+            raise HarnessError(f"lambda = {value:g} must be within [0, 1]")
+        values.append(value)
+    return values
+
+
+def _check_table() -> None:
+    from controller.hgp import load_table, table_path
+
+    load_table(table_path())  # a missing or corrupt table fails before any run starts
+
+
+__all__ = ["COLUMNS", "SCALES", "LearningScale", "Run", "fig4b", "fig5", "run_figure"]
