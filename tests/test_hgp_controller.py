@@ -123,17 +123,16 @@ def comparison(tmp_path_factory: pytest.TempPathFactory) -> dict[str, np.ndarray
 def test_hgp_beats_random_on_filtered_cop_error_and_stands_longer(comparison):
     """0.0333 Hz, 20° on both axes, 10 seeds. The controller sees, and its model predicts, the
     measured CoP; its filtered CoP error is lower than random's and it stays up longer.
-    Measured (lean table): filtered 0.069 m vs 0.082 m, standing 3.2 s vs 0.7 s."""
+    Measured (lean table): filtered 0.057 m vs 0.082 m, standing 1.05 s vs 0.68 s."""
     hgp, rnd = comparison["hgp"].mean(0), comparison["random"].mean(0)
     assert hgp[1] < rnd[1], (hgp, rnd)
     assert hgp[2] > rnd[2], (hgp, rnd)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="HGP only does not beat random by 5 % on the true CoP error at 0.0333 Hz, 20°: "
-    "both fall within seconds, HGP later, so its mean covers larger tilts (issue 7 open)",
-)
 def test_hgp_beats_random_on_true_cop_error(comparison):
+    """The plant's true CoP error, by at least 5 %. Measured (lean table): 0.060 m vs 0.073 m.
+    Both still fall within about a second (docs/decisions.md: the one-step cost picks the
+    extreme actions), so counted over the whole 30 s with the error at the fall for the steps
+    after it (Table 1's time-matched mean) HGP only is not better: 0.091 m vs 0.085 m."""
     hgp, rnd = comparison["hgp"].mean(0), comparison["random"].mean(0)
     assert hgp[0] < 0.95 * rnd[0], (hgp, rnd)

@@ -205,8 +205,8 @@ def test_a_controller_that_cannot_load_stops_table1_before_any_trial(tmp_path, m
 
 
 BAD = [
-    (["fig10"], "unknown experiment 'fig10'; allowed: fig6, fig7, fig8, fig9, table1"),
-    ([], "give an experiment, one of: fig6"),
+    (["fig10"], "unknown experiment 'fig10'; allowed: fig4b, fig5, fig6, fig7, fig8, fig9, table1"),
+    ([], "give an experiment, one of: fig4b, fig5, fig6"),
     (["fig6", "--scale", "huge"], "'huge' is not one of 'quick', 'paper'"),
     (["fig8", "--seeds", "-2"], "--seeds -2 must be >= 1"),
     (["fig9", "--seed", "-1"], "--seed -1 must be >= 0"),
