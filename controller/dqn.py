@@ -27,9 +27,10 @@ import torch
 
 from controller.base import Controller
 from controller.dqn_lambda import ActionSets, DQNConfig, QNetwork, greedy_action
-from controller.dqn_train import WEIGHTS_FORMAT, WEIGHTS_VERSION, sha256
+from controller.dqn_train import WEIGHTS_FORMAT, WEIGHTS_VERSION
 from controller.ik import ACTIONS, AnkleOffset, ik_targets
 from harness.errors import HarnessError
+from harness.io import file_sha256
 
 PRETRAINED = Path(__file__).resolve().parent / "pretrained"
 
@@ -106,7 +107,7 @@ class _GreedyQController(Controller):
 
             path = table_path(table)
             hgp_table = load_table(path)
-            if payload.get("table_sha256") and sha256(path) != payload["table_sha256"]:
+            if payload.get("table_sha256") and file_sha256(path) != payload["table_sha256"]:
                 raise HarnessError(
                     f"HGP table {str(path)!r} is not the one the weights "
                     f"{str(self.weights_file)!r} were trained with"

@@ -21,7 +21,6 @@ Outputs in ``--out``:
 
 from __future__ import annotations
 
-import hashlib
 import json
 import logging
 import math
@@ -38,7 +37,7 @@ import torch
 
 from controller.dqn_lambda import DQNConfig, DQNLambda, LearningController
 from harness.errors import HarnessError
-from harness.io import write_csv_atomic, write_json_atomic
+from harness.io import file_sha256, write_csv_atomic, write_json_atomic
 
 log = logging.getLogger(__name__)
 
@@ -126,14 +125,6 @@ def make_profile(
     return replace(profile, dqn=dqn)
 
 
-def sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
 def episode_seed(seed: int, episode: int) -> int:
     """The sensors' noise seed of one episode, derived from the run's seed."""
     return int(np.random.SeedSequence([seed, episode, 0xE9]).generate_state(1)[0])
@@ -210,7 +201,7 @@ def load_table_for(profile: TrainProfile, table: Path | None) -> tuple[Any | Non
     from controller.hgp import load_table, table_path
 
     path = table_path(table)
-    return load_table(path), sha256(path)
+    return load_table(path), file_sha256(path)
 
 
 def train_dqn(
@@ -304,7 +295,7 @@ def train_dqn(
         "successes": int(sum(bool(r["success"]) for r in rows)),
         "wall_s": round(total_wall, 2),
         "steps_per_s": round(agent.steps / total_wall, 1) if total_wall > 0 else math.nan,
-        "files": {"weights.pt": sha256(weights), "curve.csv": sha256(out / "curve.csv")},
+        "files": {"weights.pt": file_sha256(weights), "curve.csv": file_sha256(out / "curve.csv")},
         "versions": {
             "python": platform.python_version(),
             "torch": torch.__version__,

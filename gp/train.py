@@ -16,7 +16,6 @@ same profile and seed give the same data and the same table.
 
 from __future__ import annotations
 
-import hashlib
 import logging
 import platform
 import time
@@ -34,7 +33,7 @@ from gp.exact import FitSettings
 from gp.hgp import HGPResult, HGPSettings, build_table
 from gp.table import ReductionRule
 from harness.errors import HarnessError
-from harness.io import write_json_atomic
+from harness.io import file_sha256, write_json_atomic
 
 log = logging.getLogger(__name__)
 
@@ -95,14 +94,6 @@ class TrainResult:
     manifest_path: Path
     manifest: dict[str, Any]
     hgp: HGPResult
-
-
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def fit_from_data(
@@ -166,8 +157,8 @@ def train_hgp(profile_name: str, seed: int, out: Path | str) -> TrainResult:
             "total_s": round(time.perf_counter() - wall, 2),
         },
         "files": {
-            DATA_NAME: _sha256(data_path),
-            TABLE_NAME: _sha256(table_path),
+            DATA_NAME: file_sha256(data_path),
+            TABLE_NAME: file_sha256(table_path),
         },
         "versions": {
             "python": platform.python_version(),

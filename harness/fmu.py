@@ -24,7 +24,6 @@ folder (``$NAO_HARNESS_CACHE/fmus/<sha256>``, default under the user cache direc
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import itertools
 import logging
 import os
@@ -62,6 +61,7 @@ from harness.component import (
     Variability,
 )
 from harness.errors import HarnessError
+from harness.io import file_sha256
 from harness.spec import check_ports
 
 log = logging.getLogger(__name__)
@@ -131,14 +131,6 @@ def cache_dir() -> Path:
     else:
         base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
     return base / "nao-harness"
-
-
-def file_sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def check_members(path: Path, zf: zipfile.ZipFile) -> None:

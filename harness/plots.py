@@ -36,7 +36,7 @@ def _grid(cells: pd.DataFrame, column: str) -> tuple[np.ndarray, np.ndarray, np.
     return table.columns.to_numpy(float), table.index.to_numpy(float), z
 
 
-def _save(fig: Figure, path: Path) -> Path:
+def save_png(fig: Figure, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.stem}.tmp.png")
     fig.savefig(tmp, dpi=DPI, bbox_inches="tight")
@@ -76,7 +76,7 @@ def bandwidth_map(cells: pd.DataFrame, path: Path, title: str = "") -> Path:
     ax.set_xlabel("roll frequency $f_x$ (Hz)")
     ax.set_ylabel("pitch frequency $f_y$ (Hz)")
     ax.set_title(title or "Success rate", fontsize=10)
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def magnitude_maps(
@@ -128,7 +128,7 @@ def magnitude_maps(
     ax.set_xlabel("roll frequency $f_x$ (Hz)")
     ax.set_ylabel("pitch frequency $f_y$ (Hz)")
     ax.set_title(title or label, fontsize=10)
-    out = [_save(fig, path_2d)]
+    out = [save_png(fig, path_2d)]
 
     fig3 = Figure(figsize=(6.4, 5.2))
     ax3 = fig3.add_subplot(projection="3d")
@@ -145,7 +145,7 @@ def magnitude_maps(
     ax3.set_ylabel("$f_y$ (Hz)")
     ax3.set_zlabel(f"{symbol} (deg)")
     ax3.set_title(title or label, fontsize=10)
-    out.append(_save(fig3, path_3d))
+    out.append(save_png(fig3, path_3d))
     return out
 
 
@@ -204,7 +204,7 @@ def cop_scatter(samples: pd.DataFrame, cells: pd.DataFrame, path: Path, title: s
     right.legend(loc="center left", bbox_to_anchor=(1.02, 0.5), fontsize=7)
     if title:
         fig.suptitle(title, fontsize=10)
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def learning_curve(curve: pd.DataFrame, path: Path, title: str = "") -> Path:
@@ -234,7 +234,7 @@ def learning_curve(curve: pd.DataFrame, path: Path, title: str = "") -> Path:
     axes[0].legend(fontsize=7)
     if title:
         fig.suptitle(title, fontsize=10)
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def learning_curves(
@@ -257,4 +257,4 @@ def learning_curves(
     ax.legend(fontsize=8, title="mean, band: min-max over seeds", title_fontsize=7)
     if title:
         ax.set_title(title, fontsize=10)
-    return _save(fig, path)
+    return save_png(fig, path)

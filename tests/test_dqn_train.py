@@ -14,8 +14,9 @@ import torch
 from cli_helpers import assert_one_line_error, run_harness
 
 from controller.dqn import PRETRAINED, DQNController, HGPDQNController
-from controller.dqn_train import CURVE_COLUMNS, make_profile, sha256, train_dqn
+from controller.dqn_train import CURVE_COLUMNS, make_profile, train_dqn
 from harness.errors import HarnessError
+from harness.io import file_sha256
 
 # Short episodes keep this near half a minute on 2 cores; learning starts at once.
 EPISODES = 4
@@ -48,8 +49,8 @@ def test_training_writes_curve_checkpoint_weights_and_manifest(straight):
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 5000
     m = json.loads((out / "manifest.json").read_text())
     assert m["steps"] == int(curve["steps"].sum())
-    assert m["files"]["weights.pt"] == sha256(out / "weights.pt")
-    assert m["table_sha256"] == sha256(PRETRAINED / "hgp_table.npz")
+    assert m["files"]["weights.pt"] == file_sha256(out / "weights.pt")
+    assert m["table_sha256"] == file_sha256(PRETRAINED / "hgp_table.npz")
     payload = torch.load(out / "weights.pt", weights_only=True)
     assert json.loads(payload["config"])["lam"] == 0.6
 

@@ -34,7 +34,7 @@ def test_fig5_has_every_method_seed_and_episode(fig5: Path):
 
 def test_fig5_rows_are_the_training_runs_own_curves(fig5: Path):
     table = pd.read_csv(fig5 / "fig5.csv")
-    for label, folder in ((HYBRID, "hgp-dqn-lam0.6-seed1"), (DQN_ALONE, "dqn-alone-lam0.6-seed1")):
+    for label, folder in ((HYBRID, "hgp-dqn-lam0.6-seed1"), (DQN_ALONE, "dqn-lam0.6-seed1")):
         curve = pd.read_csv(fig5 / "runs" / folder / "curve.csv")
         mine = table[(table["label"] == label) & (table["seed"] == 1)]
         np.testing.assert_array_equal(mine["return"], curve["return"])

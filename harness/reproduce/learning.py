@@ -7,7 +7,7 @@
   gives, episode by episode, with the same episode seeds).
 
 Every training run is an ordinary ``harness train dqn`` run (:func:`controller.dqn_train.
-train_dqn`) in ``OUT/runs/<label>-seed<N>/``; a run already there is continued, not redone,
+train_dqn`) in ``OUT/runs/<method>-lam<λ>-seed<N>/``; a run already there is continued, not redone,
 so an interrupted figure resumes where it stopped. Runs are independent and go to
 ``--workers`` processes. ``OUT/<figure>.csv`` holds every episode of every run
 (``label, lam, use_hgp, seed, episode, return, steps, end_time_s, success,
@@ -29,23 +29,19 @@ from typing import Any
 import click
 import pandas as pd
 
+from controller.dqn_train import CURVE_COLUMNS
 from harness.errors import HarnessError
 from harness.io import write_csv_atomic, write_json_atomic
 from harness.reproduce.cli import default_out, resolve_scale, scale_option
 from harness.sweeps.executors import local_cpus, pin_process
 
+# A training curve's columns (controller.dqn_train) that HGP only has too, after the run's keys.
 COLUMNS = (
     "label",
     "lam",
     "use_hgp",
     "seed",
-    "episode",
-    "return",
-    "steps",
-    "end_time_s",
-    "success",
-    "cop_err_true_mean_m",
-    "cop_err_filtered_mean_m",
+    *(c for c in CURVE_COLUMNS if c not in ("epsilon", "loss", "wall_s")),
 )
 HYBRID, DQN_ALONE, HGP_ONLY = "HGP + DQN(λ)", "DQN(λ) alone", "HGP only"
 
@@ -79,8 +75,9 @@ class Run:
 
     @property
     def folder(self) -> str:
-        name = self.label.replace(" + ", "-").replace(" ", "-").replace("(λ)", "")
-        return f"{name.lower()}-lam{self.lam:g}-seed{self.seed}"
+        """``hgp-dqn``, ``dqn`` (DQN(λ) alone) or ``hgp-only``, then λ and seed."""
+        method = "hgp-only" if not self.learns else "hgp-dqn" if self.use_hgp else "dqn"
+        return f"{method}-lam{self.lam:g}-seed{self.seed}"
 
 
 def _profile(run: Run, scale: LearningScale) -> Any:

@@ -15,7 +15,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 from matplotlib.ticker import MaxNLocator
 
-from harness.plots import DPI
+from harness.plots import save_png
 from harness.reproduce import paper
 
 # The paper's stable region, in this frame: lateral y ± 0.010 m, fore-aft x ± 0.005 m.
@@ -27,14 +27,6 @@ AXIS_LABELS = {
     "y": "lateral CoP $y$ (m), the paper's X",
     "x": "fore-aft CoP $x$ (m), the paper's Y",
 }
-
-
-def _save(fig: Figure, path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}.tmp.png")
-    fig.savefig(tmp, dpi=DPI, bbox_inches="tight")
-    tmp.replace(path)
-    return path
 
 
 def scan_title(figure: str, controller: str, magnitude: float, fy: float | None, seeds: str) -> str:
@@ -141,7 +133,7 @@ def scan_figure(
     fig.subplots_adjust(wspace=0.4)  # room for the y labels between the panels
     if title:
         fig.suptitle(title, fontsize=10)
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def table1_figure(table: pd.DataFrame, path: Path, title: str = "") -> Path:
@@ -174,7 +166,7 @@ def table1_figure(table: pd.DataFrame, path: Path, title: str = "") -> Path:
     if len(ours):
         standing.axhline(float(ours["duration_s"].max()), color="k", ls="--",
                          label="scenario duration")  # fmt: skip
-    formats = ("%.0f %%", "%.1f", "%.1f", "%.1f s")
+    formats = ("%.0f %%", "%.0f", "%.0f", "%.1f s")
     for ax, container, fmt in zip((rate, error, error, standing), bars, formats, strict=True):
         ax.bar_label(container, fmt=fmt, fontsize=7, padding=2)
     for ax, label in (
@@ -182,14 +174,14 @@ def table1_figure(table: pd.DataFrame, path: Path, title: str = "") -> Path:
         (error, "mean true CoP error (mm)"),
         (standing, "mean standing time (s)"),
     ):
+        # The tick labels name the controllers; an axis label would sit under the legend.
         ax.set_xticks(x, names, rotation=20 if len(names) > 3 else 0)
-        ax.set_xlabel("controller")
         ax.set_ylabel(label)
         ax.grid(axis="y", alpha=0.3)
         ax.margins(y=0.12)
         # Below the axes: the bars and the reference lines stay readable.
-        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=1)
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.22), ncol=1)
     rate.set_ylim(0, 110)
     if title:
         fig.suptitle(title, fontsize=10)
-    return _save(fig, path)
+    return save_png(fig, path)
