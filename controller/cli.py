@@ -58,12 +58,27 @@ def dqn(
 ) -> None:
     """Train DQN(λ) on the co-simulated robot (with the HGP's reduced action sets unless
     --no-hgp); the `hgp-dqn` and `dqn` controllers load the weights it writes."""
+    import sys
+
+    from tqdm import tqdm
+
     from controller.dqn_train import make_profile, train_dqn
 
     settings = make_profile(
         profile, lam=lam, use_hgp=not no_hgp, episodes=episodes, max_steps=max_steps
     )
-    result = train_dqn(settings, seed, out, resume=resume, table=table)
+    # Episodes are the unit the user sets; the bar shows them on a terminal only.
+    bar = tqdm(total=settings.episodes, unit="episode", file=sys.stderr,
+               disable=not sys.stderr.isatty(), dynamic_ncols=True)  # fmt: skip
+
+    def progress(done: int, total: int) -> None:
+        bar.n = done
+        bar.refresh()
+
+    try:
+        result = train_dqn(settings, seed, out, resume=resume, table=table, progress=progress)
+    finally:
+        bar.close()
     m = result.manifest
     click.echo(
         f"{result.weights_path}: {m['episodes_run']} episodes, {m['steps']} steps, "

@@ -33,6 +33,12 @@ def harness_env() -> dict[str, str]:
     return env
 
 
+def _default_sigint() -> None:
+    # A test suite started in the background by a non-interactive shell inherits SIGINT
+    # ignored, and Python then keeps it ignored: the CLI under test gets Ctrl-C's default.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def start_harness(*args: str) -> subprocess.Popen:
     """The CLI in the background, in its own session (so that its whole group can be killed)."""
     return subprocess.Popen(
@@ -42,6 +48,7 @@ def start_harness(*args: str) -> subprocess.Popen:
         stderr=subprocess.PIPE,
         text=True,
         start_new_session=True,
+        preexec_fn=_default_sigint,
     )
 
 
