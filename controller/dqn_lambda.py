@@ -393,7 +393,7 @@ class DQNLambda:
             "q": self.q.state_dict(),
             "optimizer": self.optimizer.state_dict(),
             "memory": self.memory.state_dict(),
-            "rng": _rng_to_tensors(self.rng),
+            "rng": _rng_state(self.rng),
             "torch_rng": torch.get_rng_state(),
             "counters": torch.tensor([self.steps, self.updates, self.refreshes]),
             "reward_total": torch.tensor(self.reward_total, dtype=torch.float64),
@@ -404,14 +404,14 @@ class DQNLambda:
         self.q.load_state_dict(data["q"])
         self.optimizer.load_state_dict(data["optimizer"])
         self.memory.load_state_dict(data["memory"])
-        _rng_from_tensors(self.rng, data["rng"])
+        _set_rng_state(self.rng, data["rng"])
         torch.set_rng_state(data["torch_rng"])
         self.steps, self.updates, self.refreshes = (int(v) for v in data["counters"])
         self.reward_total = float(data["reward_total"])
         self.last_loss = float(data["last_loss"])
 
 
-def _rng_to_tensors(rng: np.random.Generator) -> dict[str, Any]:
+def _rng_state(rng: np.random.Generator) -> dict[str, Any]:
     # PCG64's state holds 128-bit integers: stored as decimal strings, which the safe
     # (weights_only) unpickler accepts, unlike arbitrary objects.
     state = rng.bit_generator.state
@@ -423,7 +423,7 @@ def _rng_to_tensors(rng: np.random.Generator) -> dict[str, Any]:
     }
 
 
-def _rng_from_tensors(rng: np.random.Generator, data: Mapping[str, Any]) -> None:
+def _set_rng_state(rng: np.random.Generator, data: Mapping[str, Any]) -> None:
     rng.bit_generator.state = {
         "bit_generator": "PCG64",
         "state": {"state": int(data["state"]), "inc": int(data["inc"])},

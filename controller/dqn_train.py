@@ -213,9 +213,6 @@ def train_dqn(
     progress: Callable[[int, int], None] | None = None,
 ) -> TrainResult:
     """Run (or continue) a training run; every artifact is written into ``out``."""
-    from harness.scenario import Scenario
-    from harness.trial import Trial, desired_cop
-
     if seed < 0:
         raise HarnessError(f"--seed {seed!r} must be >= 0")
     out = Path(out)
@@ -232,9 +229,30 @@ def train_dqn(
     settings = {"profile": asdict(profile), "seed": seed, "table_sha256": table_sha}
     out.mkdir(parents=True, exist_ok=True)
 
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # a small network: one thread is fastest, and reproducible
+    try:
+        return _train(profile, seed, out, resume, hgp_table, table_sha, settings, progress)
+    finally:
+        torch.set_num_threads(threads)  # the caller's setting, e.g. for the GP fits
+
+
+def _train(
+    profile: TrainProfile,
+    seed: int,
+    out: Path,
+    resume: bool,
+    hgp_table: Any | None,
+    table_sha: str | None,
+    settings: dict[str, Any],
+    progress: Callable[[int, int], None] | None,
+) -> TrainResult:
+    from harness.scenario import Scenario
+    from harness.trial import Trial, desired_cop
+
+    checkpoint = out / "checkpoint.pt"
     trial = Trial("hold")  # the loop of a trial; its controller is replaced below
     cop_d = desired_cop(trial.step)
-    torch.set_num_threads(1)  # a small network: one thread is fastest, and reproducible
     agent = DQNLambda(profile.dqn, cop_d, hgp_table, seed=seed)
     rows: list[dict[str, Any]] = []
     start_episode = 0
