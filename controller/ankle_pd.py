@@ -58,7 +58,7 @@ from typing import Any
 import numpy as np
 
 from controller.base import Controller
-from controller.ik import OFFSET_LIMITS, ik_targets
+from controller.ik import OFFSET_LIMITS, AnkleOffset, ik_targets
 from harness.component import Port, PortInfo
 from harness.spec import ports_from_spec
 
@@ -87,16 +87,16 @@ class AnklePDGains:
     rate_limit: float = _gain(1.0, "rad/s", "largest rate of change of the ankle offset")
 
 
-_DEFAULTS = AnklePDGains()
+DEFAULT_GAINS = AnklePDGains()
 
 
-def _gain_ports() -> list[PortInfo]:
+def gain_ports() -> list[PortInfo]:
     """One parameter port per gain: a system file or an FMU host can retune the controller."""
     return [
         Port(
             f.name,
             "parameter",
-            start=getattr(_DEFAULTS, f.name),
+            start=getattr(DEFAULT_GAINS, f.name),
             unit=f.metadata["unit"],
             description=f"ankle-pd: {f.metadata['description']}",
         )
@@ -104,44 +104,42 @@ def _gain_ports() -> list[PortInfo]:
     ]
 
 
-class AnklePDController(Controller):
-    description = "classical ankle strategy: integral feedback of the CoP error through the IK"
-    ports = (*ports_from_spec("controller"), *_gain_ports())
+class AnklePDLaw:
+    """The law of the module text on its own: CoP error in, continuous ankle offset out.
 
-    def gains(self) -> AnklePDGains:
-        """The gains of this trial, read from the parameter ports."""
-        values = {name: float(self.get_value(name)) for name in asdict(_DEFAULTS)}
-        return AnklePDGains(**values)
+    Shared by ``ankle-pd`` (which applies the offset every servo step) and
+    ``ankle-pd-discrete`` (which follows it with the discrete actions).
+    """
 
-    def on_start(self) -> None:
-        g = self.gains()
-        for name, value in asdict(g).items():
+    def __init__(self, gains: AnklePDGains) -> None:
+        for name, value in asdict(gains).items():
             if not math.isfinite(value):
                 raise ValueError(f"ankle-pd parameter {name} = {value!r} is not finite")
-        if g.error_time_constant < 0.0 or g.rate_limit <= 0.0:
+        if gains.error_time_constant < 0.0 or gains.rate_limit <= 0.0:
             raise ValueError(
-                f"ankle-pd parameters error_time_constant = {g.error_time_constant!r} s and "
-                f"rate_limit = {g.rate_limit!r} rad/s must be >= 0 and > 0"
+                f"ankle-pd parameters error_time_constant = {gains.error_time_constant!r} s "
+                f"and rate_limit = {gains.rate_limit!r} rad/s must be >= 0 and > 0"
             )
-        self._ki = np.array([g.ki_pitch, g.ki_roll])
-        self._kii = np.array([g.kii_pitch, g.kii_roll])
-        self._kp = np.array([g.kp_pitch, g.kp_roll])
-        self._kd = np.array([g.kd_pitch, g.kd_roll])
-        self._tau = g.error_time_constant
-        self._rate = g.rate_limit
+        self._ki = np.array([gains.ki_pitch, gains.ki_roll])
+        self._kii = np.array([gains.kii_pitch, gains.kii_roll])
+        self._kp = np.array([gains.kp_pitch, gains.kp_roll])
+        self._kd = np.array([gains.kd_pitch, gains.kd_roll])
+        self._tau = gains.error_time_constant
+        self._rate = gains.rate_limit
         self.error = np.zeros(2)  # ē, low-passed CoP error (m)
         self.v = np.zeros(2)  # second integral (rad/s)
         self.u = np.zeros(2)  # integral (rad)
-        self.offset = np.zeros(2)  # o, the commanded ankle offset (rad)
+        self.offset = AnkleOffset()  # o, the commanded ankle offset (rad)
 
-    def control(self, t: float, state: np.ndarray) -> Mapping[str, float]:
-        h = self.step
+    def update(
+        self, state: np.ndarray, cop_valid: bool, cop_desired: tuple[float, float], h: float
+    ) -> np.ndarray:
+        """Advance one step of ``h`` s; returns the offset o (rad, pitch and roll)."""
         lo, hi = OFFSET_LIMITS[:, 0], OFFSET_LIMITS[:, 1]
-        if self.cop_valid:
+        if cop_valid:
             # Without a valid CoP (both feet unloaded) the memory is held, not fed a stale
             # value.
-            x_d, y_d = self.cop_desired
-            e = np.array([state[0] - x_d, state[1] - y_d])
+            e = np.array([state[0] - cop_desired[0], state[1] - cop_desired[1]])
             self.error += h / (self._tau + h) * (e - self.error)
             push = SIGNS * self.error
             # Anti-windup: an axis whose integral sits at a joint limit and is pushed further
@@ -156,8 +154,27 @@ class AnklePDController(Controller):
         rates = np.array([state[3], state[5]])
         wanted = self.u + self._kp * SIGNS * self.error - self._kd * rates
         step = self._rate * h
-        offset = np.clip(np.clip(wanted, self.offset - step, self.offset + step), lo, hi)
-        change = offset - self.offset
-        self.offset = offset
+        change = np.clip(wanted - self.offset.value, -step, step)
+        # the offset brakes before a limit instead of stopping there in one step
+        return self.offset.advance(change, h)
+
+
+class AnklePDController(Controller):
+    description = "classical ankle strategy: integral feedback of the CoP error through the IK"
+    ports = (*ports_from_spec("controller"), *gain_ports())
+
+    def gains(self) -> AnklePDGains:
+        """The gains of this trial, read from the parameter ports."""
+        values = {name: float(self.get_value(name)) for name in asdict(DEFAULT_GAINS)}
+        return AnklePDGains(**values)
+
+    def on_start(self) -> None:
+        self.law = AnklePDLaw(self.gains())
+        self._last = np.zeros(2)
+
+    def control(self, t: float, state: np.ndarray) -> Mapping[str, float]:
+        offset = self.law.update(state, self.cop_valid, self.cop_desired, self.step)
+        change = offset - self._last
+        self._last = offset.copy()
         self.set_action(change[0], change[1])
-        return ik_targets(offset[0], offset[1], self.standing)
+        return ik_targets(offset[0], offset[1])

@@ -1,7 +1,8 @@
 """``hgp-dqn`` (the paper's hybrid) and ``dqn`` (DQN(λ) alone): greedy on a trained Q-network.
 
-Each control step the controller evaluates Q(S, ·) on the filtered 6-D state S and applies
-the action of largest value among the allowed ones: for ``hgp-dqn`` the HGP's reduced set of
+At each decision (every ``decision_interval``, :mod:`controller.discrete`) the controller
+evaluates Q(S, ·) on the filtered 6-D state S and takes the action of largest value among
+the allowed ones: for ``hgp-dqn`` the HGP's reduced set of
 the nearest grid state (:mod:`gp.table`), for ``dqn`` all 121 actions. Nothing is learned
 while it runs; ``harness train dqn`` makes the weights.
 
@@ -25,10 +26,9 @@ from typing import Any, ClassVar
 import numpy as np
 import torch
 
-from controller.base import Controller
+from controller.discrete import DiscreteActionController
 from controller.dqn_lambda import ActionSets, DQNConfig, QNetwork, greedy_action
 from controller.dqn_train import WEIGHTS_FORMAT, WEIGHTS_VERSION
-from controller.ik import ACTIONS, AnkleOffset, ik_targets
 from harness.errors import HarnessError
 from harness.io import file_sha256
 
@@ -80,7 +80,7 @@ def build_network(payload: Mapping[str, Any], path: Path) -> tuple[QNetwork, DQN
     return q, config
 
 
-class _GreedyQController(Controller):
+class _GreedyQController(DiscreteActionController):
     """Greedy on Q within the allowed set; subclasses say which set and which weights."""
 
     use_hgp: ClassVar[bool] = True
@@ -113,21 +113,13 @@ class _GreedyQController(Controller):
                     f"{str(self.weights_file)!r} were trained with"
                 )
         self.sets = ActionSets(hgp_table)
-        self.offset = AnkleOffset()
-
-    def on_start(self) -> None:
-        self.offset.reset()
 
     def decide(self, state: np.ndarray) -> int:
-        """The greedy action index for S (what one control step costs, benchmarked)."""
+        """The greedy action index for S (what one decision costs, benchmarked)."""
         return greedy_action(self.q, self.sets, state, self.sets.index(state))
 
-    def control(self, t: float, state: np.ndarray) -> Mapping[str, float]:
-        pitch, roll = ACTIONS[self.decide(state)]
-        self.set_action(float(pitch), float(roll))
-        # An action is a change of the ankle offset per step (controller/ik.py).
-        o_p, o_r = self.offset.apply(pitch, roll)
-        return ik_targets(o_p, o_r, self.standing)
+    def choose(self, t: float, state: np.ndarray) -> int:
+        return self.decide(state)
 
 
 class HGPDQNController(_GreedyQController):

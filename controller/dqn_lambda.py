@@ -6,7 +6,8 @@ on the 6-D state S, the replay memory D, the action sets (the HGP's reduced set 
 nearest grid state, or all 121 actions for "DQN(λ) alone"), and the agent that ties them
 together as Algorithm 2 does:
 
-* every control step, ε-greedy within the action set of the current state;
+* every decision (:mod:`controller.discrete`), ε-greedy within the action set of the
+  current state;
 * the transition (S_t, a_t, r_{t+1}, S_{t+1}) goes to the temporary table T;
 * when S_{t+1} enters the stable region, or the episode ends, the λ-returns of T are
   computed back to front with the current network and T moves into D;
@@ -31,8 +32,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from controller.base import Controller
-from controller.ik import ACTIONS, AnkleOffset, ik_targets
+from controller.discrete import DiscreteActionController
+from controller.ik import ACTIONS
 from harness.errors import HarnessError
 from harness.reward import PSI, REWARD_FALL, REWARD_STABLE, rewards
 from harness.reward import in_stable_region as stable_region
@@ -433,7 +434,7 @@ def _set_rng_state(rng: np.random.Generator, data: Mapping[str, Any]) -> None:
 
 
 # ---- the agent in the closed loop ---------------------------------------------------------------
-class LearningController(Controller):
+class LearningController(DiscreteActionController):
     """A controller component whose every decision is a DQN(λ) training step."""
 
     description = "DQN(λ) while it learns (used by `harness train dqn`)"
@@ -441,20 +442,15 @@ class LearningController(Controller):
     def __init__(self, agent: DQNLambda, name: str = "controller") -> None:
         super().__init__(name)
         self.agent = agent
-        self.offset = AnkleOffset()
         self.last_state: np.ndarray | None = None
 
     def on_start(self) -> None:
-        self.offset.reset()
+        super().on_start()
         self.last_state = None
 
-    def control(self, t: float, state: np.ndarray) -> Mapping[str, float]:
+    def choose(self, t: float, state: np.ndarray) -> int:
         self.last_state = state
-        pitch, roll = ACTIONS[self.agent.act(state)]
-        self.set_action(pitch, roll)
-        # An action is a change of the ankle offset per step (controller/ik.py).
-        o_p, o_r = self.offset.apply(pitch, roll)
-        return ik_targets(o_p, o_r, self.standing)
+        return self.agent.act(state)
 
 
 __all__ = [

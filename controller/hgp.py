@@ -1,8 +1,8 @@
 """``hgp``: the paper's "HGP only" controller, greedy on the HGP model's expected cost.
 
-Each control step it maps the filtered state to the nearest grid state of the reduced action
-table (:mod:`gp.table`) and applies that state's action with the least expected cost
-(Eq. 9) among its reduced set; it reports the action with :meth:`Controller.set_action`.
+At each decision (every ``decision_interval``, :mod:`controller.discrete`) it maps the
+filtered state to the nearest grid state of the reduced action table (:mod:`gp.table`) and
+takes that state's action with the least expected cost (Eq. 9) among its reduced set.
 
 Which table: the ``table`` argument of the constructor, else the file named by the
 environment variable ``NAO_HARNESS_HGP_TABLE``, else ``controller/pretrained/hgp_table.npz``
@@ -12,14 +12,13 @@ inside the installed package. Make one with ``harness train hgp --profile quick`
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
-from controller.base import Controller
-from controller.ik import ACTIONS, AnkleOffset, ik_targets
+from controller.discrete import DiscreteActionController
+from controller.ik import ACTIONS
 from harness.errors import HarnessError
 
 if TYPE_CHECKING:
@@ -61,7 +60,7 @@ def load_table(path: Path) -> ActionTable:
     return _cache[key]
 
 
-class HGPController(Controller):
+class HGPController(DiscreteActionController):
     """Greedy on the HGP's expected cost within the reduced set of the nearest grid state."""
 
     description: ClassVar[str] = (
@@ -74,17 +73,7 @@ class HGPController(Controller):
         self.table = load_table(self.table_file)
         n = self.table.n_states
         # The greedy choice per grid state, precomputed: the control step is a lookup.
-        self._best = [self.table.best_action(i) for i in range(n)]
-        self._actions = [(float(p), float(r)) for p, r in self.table.actions]
-        self.offset = AnkleOffset()
+        self._best = [int(self.table.best_action(i)) for i in range(n)]
 
-    def on_start(self) -> None:
-        self.offset.reset()
-
-    def control(self, t: float, state: np.ndarray) -> Mapping[str, float]:
-        index = self.table.nearest_state(state[2:6])
-        pitch, roll = self._actions[self._best[index]]
-        self.set_action(pitch, roll)
-        # An action is a change of the ankle offset per step (controller/ik.py).
-        o_p, o_r = self.offset.apply(pitch, roll)
-        return ik_targets(o_p, o_r, self.standing)
+    def choose(self, t: float, state: np.ndarray) -> int:
+        return self._best[self.table.nearest_state(state[2:6])]

@@ -1,24 +1,19 @@
-"""``random``: a uniformly random discrete action every control step (seeded)."""
+"""``random``: a uniformly random discrete action every decision (seeded)."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-
 import numpy as np
 
-from controller.base import Controller
-from controller.ik import ACTIONS, AnkleOffset, ik_targets
+from controller.discrete import DiscreteActionController
+from controller.ik import ACTIONS
 
 
-class RandomController(Controller):
-    description = "uniform over the 121 discrete actions every step (seeded)"
+class RandomController(DiscreteActionController):
+    description = "uniform over the 121 discrete actions every decision (seeded)"
 
     def on_start(self) -> None:
+        super().on_start()
         self.rng = np.random.default_rng(self.seed)
-        self.offset = AnkleOffset()
 
-    def control(self, t: float, state: np.ndarray) -> Mapping[str, float]:
-        pitch, roll = ACTIONS[self.rng.integers(len(ACTIONS))]
-        self.set_action(pitch, roll)
-        o_p, o_r = self.offset.apply(pitch, roll)
-        return ik_targets(o_p, o_r, self.standing)
+    def choose(self, t: float, state: np.ndarray) -> int:
+        return int(self.rng.integers(len(ACTIONS)))

@@ -7,40 +7,41 @@ episode ends at a fall (the plant's ``fallen`` output stops the master) or after
 ``episode_length_s``; then every component is reset (FMI reset) and the next episode starts
 from the standing posture on the level platform, as the paper resets robot and platform.
 
-The controller draws an action uniformly from the 121 pairs of :data:`controller.ik.ACTIONS`
-and holds it for a number of control steps drawn uniformly from ``hold_steps``. The default,
-(1, 1), draws a new action every control step, as the paper applies its random actions.
-An action is the change of the ankle offset per control step; the changes accumulate
-(:class:`controller.ik.AnkleOffset`) and the IK maps the offset to the joint targets, the same
-semantics as every other controller. A random policy therefore random-walks the posture
-until the robot falls or the offset reaches its limits.
+The controller decides every ``decision_interval`` (:mod:`controller.discrete`, the same
+semantics as every other discrete-action controller): it draws an action uniformly from the
+121 pairs of :data:`controller.ik.ACTIONS` and repeats it for a number of decisions drawn
+uniformly from ``hold_steps``. The default, (1, 1), draws a new action at every decision.
+An action is the change of the ankle offset per decision, spread over the interval; the
+changes accumulate and the IK maps the offset to the joint targets. A random policy
+therefore random-walks the posture until the robot falls or the offset reaches its limits.
 
 Each episode's platform motion is drawn (seeded) from the profile's ranges of frequency and
 magnitude: random actions topple the robot within seconds, so one slow scenario would only
 ever show the first few degrees of its tilt; a spread of frequencies and magnitudes covers
 the ankle states that the controller meets later.
 
-Tuples, from the master's recording at every communication point k (time k·h): the filtered
-HGP state s_k = [q_Ap, q̇_Ap, q_Ar, q̇_Ar] and the action a_k that the controller computed
-from it (applied by the plant over [t_k, t_k + h]), and the CoP at k + 1 as measured (from
-the noisy FSR readings, ``cop_next_raw``), as filtered (``cop_next``) and as the plant's
-true value (``cop_next_true``, diagnostics only). Pairs where the CoP is undefined
-(``cop_valid`` false at k or k + 1) are dropped.
+Tuples, from the master's recording at every decision k (the rows where the controller's
+``decision`` output is set): the filtered HGP state s_k = [q_Ap, q̇_Ap, q_Ar, q̇_Ar] and the
+action a_k that the controller chose from it (spread over the interval that follows), and
+the CoP at the next decision k + 1 as measured (from the noisy FSR readings,
+``cop_next_raw``), as filtered (``cop_next``) and as the plant's true value
+(``cop_next_true``, diagnostics only). Pairs where the CoP is undefined (``cop_valid``
+false at k or k + 1) are dropped.
 """
 
 from __future__ import annotations
 
 import json
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from controller.base import Controller
-from controller.ik import ACTIONS, AnkleOffset, ik_targets
+from controller.discrete import DiscreteActionController
+from controller.ik import ACTIONS
 from harness.errors import HarnessError
 from harness.io import write_json_atomic, write_npz_atomic
 
@@ -58,13 +59,14 @@ RECORDED = (
     "plant.fallen",
     "controller.action_pitch",
     "controller.action_roll",
+    "controller.decision",
 )
 
 
-class RandomActionController(Controller):
-    """Data collection: uniform random discrete actions, each held ``hold_steps`` steps."""
+class RandomActionController(DiscreteActionController):
+    """Data collection: uniform random discrete actions, each held ``hold_steps`` decisions."""
 
-    description = "data collection: uniform random discrete actions, each held a few steps"
+    description = "data collection: uniform random discrete actions, each held a few decisions"
 
     def __init__(self, name: str = "controller", hold_steps: tuple[int, int] = (1, 1)) -> None:
         lo, hi = hold_steps
@@ -74,22 +76,18 @@ class RandomActionController(Controller):
         super().__init__(name)
 
     def on_start(self) -> None:
+        super().on_start()
         self.rng = np.random.default_rng(self.seed)
-        self._left = 0
-        self._action = (0.0, 0.0)
-        self.offset = AnkleOffset()
+        self._repeats = 0
+        self._action = 0
 
-    def control(self, t: float, state: np.ndarray) -> Mapping[str, float]:
-        if self._left <= 0:
-            pitch, roll = ACTIONS[self.rng.integers(len(ACTIONS))]
-            self._action = (float(pitch), float(roll))
+    def choose(self, t: float, state: np.ndarray) -> int:
+        if self._repeats <= 0:
+            self._action = int(self.rng.integers(len(ACTIONS)))
             lo, hi = self.hold_steps
-            self._left = int(self.rng.integers(lo, hi + 1))
-        self._left -= 1
-        self.set_action(*self._action)
-        # An action is a change of the ankle offset per step (controller/ik.py).
-        o_p, o_r = self.offset.apply(*self._action)
-        return ik_targets(o_p, o_r, self.standing)
+            self._repeats = int(self.rng.integers(lo, hi + 1))
+        self._repeats -= 1
+        return self._action
 
 
 @dataclass(frozen=True)
@@ -199,8 +197,9 @@ def episode_seed(seed: int, episode: int) -> int:
 
 
 def _tuples(frame: Any) -> dict[str, np.ndarray]:
-    """Consecutive recorded rows -> tuples (s_k, a_k, CoP_{k+1})."""
-    v = {c: frame[c].to_numpy() for c in RECORDED}
+    """Consecutive decisions' rows -> tuples (s_k, a_k, CoP_{k+1})."""
+    rows = frame["controller.decision"].to_numpy().astype(bool)
+    v = {c: frame[c].to_numpy()[rows] for c in RECORDED}
     valid = v["sensors.cop_valid"].astype(bool)
     keep = valid[:-1] & valid[1:]
     states = np.stack([v[c] for c in STATE_COLUMNS], axis=-1).astype(np.float64)

@@ -54,6 +54,12 @@ def _float(text: str, name: str) -> float:
     show_default=True,
     help="Registered controller name (see `harness controllers`) or a path to an FMU.",
 )
+@click.option(
+    "--decision-interval",
+    default=None,
+    help="Seconds between two decisions of a discrete-action controller "
+    "(random, hgp, hgp-dqn, dqn, ankle-pd-discrete; default 0.1).",
+)
 @click.option("--fx", default="0.0333", show_default=True, help="Roll frequency f_x (Hz).")
 @click.option("--fy", default="0.0333", show_default=True, help="Pitch frequency f_y (Hz).")
 @click.option("--mx", default="5", show_default=True, help="Roll magnitude m_x (deg).")
@@ -81,6 +87,7 @@ def _float(text: str, name: str) -> float:
 )
 def evaluate(
     controller: str,
+    decision_interval: str | None,
     fx: str,
     fy: str,
     mx: str,
@@ -108,6 +115,9 @@ def evaluate(
     check_seed(seed)
     if out.exists() and not out.is_dir():
         raise HarnessError(f"--out {str(out)!r} exists and is not a folder")
+    from harness.sweep_cli import controller_with_options
+
+    controller = controller_with_options(controller, decision_interval)
     result = run_trial(controller, scenario, seed=seed)
     out.mkdir(parents=True, exist_ok=True)
     write_csv_atomic(result.timeseries, out / "timeseries.csv")

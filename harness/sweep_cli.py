@@ -63,6 +63,9 @@ def positive_float(text: str | None, option: str) -> float | None:
 
 
 def check_controller(controller: str) -> None:
+    from harness.trial import split_controller
+
+    controller, _ = split_controller(controller)
     if controller.lower().endswith(".fmu"):
         if not Path(controller).is_file():
             raise HarnessError(f"--controller {controller!r}: no such FMU file")
@@ -144,6 +147,7 @@ def common_options(f: Callable) -> Callable:
             show_default=True,
             help="Registered controller name (see `harness controllers`) or a path to an FMU.",
         ),
+        decision_interval_option(),
         click.option(
             "--seeds", default=10, show_default=True, type=int, help="Seeds per cell (>= 1)."
         ),
@@ -198,10 +202,27 @@ def executor_fields(kw: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+def decision_interval_option() -> Callable:
+    return click.option(
+        "--decision-interval",
+        default=None,
+        help="Seconds between two decisions of a discrete-action controller "
+        "(random, hgp, hgp-dqn, dqn, ankle-pd-discrete; default 0.1).",
+    )
+
+
+def controller_with_options(controller: str, decision_interval: str | None) -> str:
+    """The controller string with ``--decision-interval`` written into it."""
+    from harness.trial import with_parameters
+
+    value = positive_float(decision_interval, "--decision-interval")
+    return with_parameters(controller, decision_interval=value)
+
+
 def _common(kw: dict[str, Any]) -> Common:
     seeds = check_seeds(kw.pop("seeds"), kw.pop("first_seed"))
     executor = executor_fields(kw)
-    controller = kw.pop("controller")
+    controller = controller_with_options(kw.pop("controller"), kw.pop("decision_interval"))
     check_controller(controller)
     durations = duration_fields(kw)
     return Common(controller=controller, seeds=seeds, out=kw.pop("out"), **durations, **executor)

@@ -45,8 +45,53 @@ class TrialResult:
     run: RunResult
 
 
+def split_controller(controller: str) -> tuple[str, dict[str, float]]:
+    """``NAME`` or ``NAME[param=value;...]`` -> (NAME, parameters): a registered controller
+    or an FMU path, with values for its parameter ports (``--decision-interval`` of the
+    commands writes ``[decision_interval=...]``)."""
+    text = controller.strip()
+    if not text.endswith("]") or "[" not in text:
+        return text, {}
+    name, _, inner = text[:-1].partition("[")
+    parameters: dict[str, float] = {}
+    for item in filter(None, (part.strip() for part in inner.split(";"))):
+        key, eq, value = item.partition("=")
+        try:
+            if not eq:
+                raise ValueError
+            parameters[key.strip()] = float(value)
+        except ValueError:
+            raise HarnessError(
+                f"controller {controller!r}: parameter {item!r} is not NAME=NUMBER"
+            ) from None
+    return name.strip(), parameters
+
+
+def with_parameters(controller: str, **parameters: float | None) -> str:
+    """The controller string with these parameter values added (None: left out)."""
+    name, values = split_controller(controller)
+    values.update({k: float(v) for k, v in parameters.items() if v is not None})
+    if not values:
+        return name
+    return f"{name}[{';'.join(f'{k}={v:g}' for k, v in values.items())}]"
+
+
 def make_controller(controller: str, name: str = "controller") -> Component:
-    """A controller component from a registered name or a path to an FMU."""
+    """A controller component from a registered name or a path to an FMU (parameters in
+    brackets, :func:`split_controller`, are checked here and set by :class:`Trial`)."""
+    controller, parameters = split_controller(controller)
+    component = _new_controller(controller, name)
+    known = component.names("parameter")
+    for key in parameters:
+        if key not in known:
+            raise HarnessError(
+                f"controller {controller!r} has no parameter {key!r}; its parameters: "
+                f"{', '.join(sorted(known))}"
+            )
+    return component
+
+
+def _new_controller(controller: str, name: str) -> Component:
     if controller.lower().endswith(".fmu"):
         from harness.fmu import FMUComponent
 
@@ -96,13 +141,19 @@ def desired_cop(step: float = CONTROL_STEP) -> tuple[float, float]:
 class Trial:
     """The closed loop of one controller; reusable across scenarios and seeds (reset)."""
 
-    def __init__(self, controller: str, step: float = CONTROL_STEP) -> None:
+    def __init__(
+        self,
+        controller: str,
+        step: float = CONTROL_STEP,
+        controller_parameters: dict[str, float] | None = None,
+    ) -> None:
         from harness.plant import PlantComponent
         from harness.sensors import SensorsComponent
 
-        self.controller_name = controller
+        self.controller_name = with_parameters(controller, **(controller_parameters or {}))
         self.step = step
-        self.controller = make_controller(controller)
+        self.controller = make_controller(self.controller_name)
+        self.controller_parameters = split_controller(self.controller_name)[1]
         self.plant = PlantComponent(name="plant")
         self.sensors = SensorsComponent(name="sensors")
 
@@ -128,6 +179,8 @@ class Trial:
         m.set("controller.cop_x_desired", x_d)
         m.set("controller.cop_y_desired", y_d)
         m.set("controller.seed", seed)
+        for key, value in self.controller_parameters.items():
+            m.set(f"controller.{key}", value)
         m.set("sensors.seed", seed)
         return m, n * self.step
 
@@ -251,4 +304,13 @@ def run_trial(
         trial.close()
 
 
-__all__ = ["CONTROL_STEP", "FSRS", "Trial", "TrialResult", "desired_cop", "run_trial"]
+__all__ = [
+    "CONTROL_STEP",
+    "FSRS",
+    "Trial",
+    "TrialResult",
+    "desired_cop",
+    "run_trial",
+    "split_controller",
+    "with_parameters",
+]

@@ -25,7 +25,7 @@ from conftest import rewrite_fmu
 
 from controller.ankle_pd import AnklePDController, AnklePDGains
 from controller.base import STATE_INPUTS, Controller
-from controller.ik import ACTIONS, OFFSET_LIMITS, AnkleOffset, ik_targets
+from controller.ik import ACTIONS, OFFSET_LIMITS, ik_targets
 from controller.random import RandomController
 from controller.registry import available, describe, load_class
 from harness.component import Status
@@ -99,13 +99,6 @@ def step(
     controller.set_value("cop_valid", valid)
     assert controller.do_step(t, H) is Status.OK
     return {j: controller.get_value(f"target_{j}") for j in JOINTS}
-
-
-def offset_of(targets: Mapping[str, float]) -> np.ndarray:
-    """The ankle offset [o_p, o_r] of IK targets (left ankle; the IK sets both alike)."""
-    return np.array(
-        [targets["LAnklePitch"] - STANDING_POSTURE["LAnklePitch"], targets["LAnkleRoll"]]
-    )
 
 
 # ---- the registry -------------------------------------------------------------------------
@@ -347,17 +340,10 @@ def test_cosim_runs_the_closed_loop_with_native_and_fmu_controllers(ankle_pd_fmu
 # ---- the baselines ------------------------------------------------------------------------
 
 
-def test_random_is_uniform_over_the_121_actions_seeded_and_accumulating() -> None:
+def test_random_is_uniform_over_the_121_actions_and_seeded() -> None:
     controller = RandomController()
     start(controller, seed=11)
-    offset = AnkleOffset()
-    picks = []
-    for n in range(121 * 100):
-        targets = step(controller, n * H, [0.0] * 6)
-        action = (controller.get_value("action_pitch"), controller.get_value("action_roll"))
-        index = int(np.flatnonzero((action == ACTIONS).all(axis=1))[0])  # one of the 121
-        picks.append(index)
-        assert targets == ik_targets(*offset.apply(*action))  # the changes accumulate
+    picks = [controller.choose(0.0, np.zeros(6)) for _ in range(121 * 100)]
     counts = np.bincount(picks, minlength=len(ACTIONS))
     expected = len(picks) / len(ACTIONS)
     chi2 = float(((counts - expected) ** 2 / expected).sum())
@@ -367,13 +353,13 @@ def test_random_is_uniform_over_the_121_actions_seeded_and_accumulating() -> Non
     # the same seed repeats the stream after a reset; another seed does not
     controller.reset()
     start(controller, seed=11)
-    again = [step(controller, n * H, [0.0] * 6) for n in range(20)]
+    again = [step(controller, n * H, [0.0] * 6) for n in range(50)]
     controller.reset()
     start(controller, seed=12)
-    other = [step(controller, n * H, [0.0] * 6) for n in range(20)]
+    other = [step(controller, n * H, [0.0] * 6) for n in range(50)]
     first = RandomController()
     start(first, seed=11)
-    want = [step(first, n * H, [0.0] * 6) for n in range(20)]
+    want = [step(first, n * H, [0.0] * 6) for n in range(50)]
     assert again == want
     assert other != want
 
@@ -385,10 +371,15 @@ def test_ankle_pd_leans_against_the_cop_error() -> None:
     # CoP ahead (+x): lean back (o_p > 0); CoP to the right (-y): lean left (o_r > 0)
     state = [0.012, -0.010, 0.0, 0.0, 0.0, 0.0]
     previous = np.zeros(2)
+
+    def offset_of(targets: Mapping[str, float]) -> np.ndarray:
+        o = controller.law.offset.value.copy()
+        assert targets == ik_targets(*o)
+        return o
+
     for n in range(100):
         targets = step(controller, n * H, state)
         o = offset_of(targets)
-        assert targets == ik_targets(*o)
         change = o - previous
         assert np.all(change >= 0.0) and np.all(change <= gains.rate_limit * H + 1e-12)
         assert np.allclose(change, [controller.get_value("action_pitch"),

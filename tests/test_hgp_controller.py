@@ -34,10 +34,12 @@ def test_greedy_action_of_the_nearest_grid_state(tmp_path: Path):
         state = np.array([0.01, -0.02, *state_hgp])
         i = t.nearest_state(state_hgp)
         expected = ACTIONS[i % len(ACTIONS)]
-        c.offset.reset()  # from the standing posture, one action is an offset of its size
-        targets = c.control(0.0, state)
-        assert (c.get_value("action_pitch"), c.get_value("action_roll")) == tuple(expected)
-        assert targets == ik_targets(*expected, c.standing)
+        c.on_start()  # from the standing posture, one decision is an offset of its size
+        for _ in range(round(c.decision_interval / c.step)):  # the whole ramp
+            targets = c.control(0.0, state)
+            assert (c.get_value("action_pitch"), c.get_value("action_roll")) == tuple(expected)
+        np.testing.assert_allclose(c.offset.value, expected, atol=1e-15)
+        assert targets == ik_targets(*c.offset.value)
 
 
 def test_table_from_the_environment(tmp_path: Path, monkeypatch: pytest.MonkeyPatch):

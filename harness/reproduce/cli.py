@@ -30,6 +30,8 @@ from harness.sweep_cli import (
     apply_options,
     check_controller,
     check_seeds,
+    controller_with_options,
+    decision_interval_option,
     duration_fields,
     duration_option_list,
     executor_fields,
@@ -102,6 +104,7 @@ def reproduce_options(name: str, controller: bool = True) -> Callable[[Callable]
                 )
             )
         options += [
+            decision_interval_option(),
             click.option(
                 "--seeds",
                 type=int,
@@ -129,6 +132,29 @@ def reproduce_options(name: str, controller: bool = True) -> Callable[[Callable]
         return apply_options(f, options)
 
     return decorate
+
+
+def with_decision_interval(controllers: list[str], decision_interval: str | None) -> list[str]:
+    """``--decision-interval`` written into every controller that has that parameter (a list
+    such as table1's mixes discrete-action controllers with others)."""
+    if decision_interval is None:
+        return controllers
+    from harness.trial import make_controller
+
+    out = []
+    for controller in controllers:
+        try:
+            has = "decision_interval" in make_controller(controller).names("parameter")
+        except Exception:
+            has = True  # let check_loadable report what is wrong with it
+        out.append(controller_with_options(controller, decision_interval) if has else controller)
+    if out == controllers:
+        raise HarnessError(
+            f"--decision-interval {decision_interval}: none of {', '.join(controllers)} "
+            "decides at intervals (discrete-action controllers do: random, hgp, hgp-dqn, dqn, "
+            "ankle-pd-discrete)"
+        )
+    return out
 
 
 def _one_line(exc: BaseException) -> str:
@@ -170,6 +196,7 @@ def reproduce_common(
     check_target(out, executor["resume"])  # again in run_sweep; here before the slow checks
     if controllers is None:
         controllers = [kw.pop("controller")]
+    controllers = with_decision_interval(controllers, kw.pop("decision_interval"))
     for controller in controllers:
         check_loadable(controller, "--controller" if len(controllers) == 1 else "--controllers")
     return Common(

@@ -1,0 +1,117 @@
+"""Controllers that act through the paper's 121 discrete actions, one decision per interval.
+
+A subclass only chooses an action index (into :data:`controller.ik.ACTIONS`)::
+
+    class Still(DiscreteActionController):
+        description = "never changes the offset"
+
+        def choose(self, t, state):
+            return NO_CHANGE
+
+Everything after the choice is here, the same for every such controller:
+
+* **Decision interval.** The controller decides at t = 0 and then every
+  ``decision_interval`` seconds (parameter port, default 0.1 s; a whole number of
+  communication steps). The paper does not state its control period; one action applied in
+  one 10 ms servo step throws the CoP to the foot's edge (``docs/decisions.md``).
+* **Ramp.** The chosen change [Δq_Ap, Δq_Ar] is spread evenly over the interval's servo
+  steps, so the largest action (0.1 rad per 0.1 s) is 1 rad/s, within the servos' speed.
+* **Offset and IK.** The changes accumulate into the ankle offset
+  (:class:`controller.ik.AnkleOffset`, braking smoothly at its limits) and
+  :func:`controller.ik.ik_targets` maps it to the 10 joint targets.
+* **Outputs.** ``action_pitch`` / ``action_roll`` hold the decision's action for the whole
+  interval; the output ``decision`` is 1 on the step a decision was taken, else 0.
+
+Subclasses that need set-up per trial override :meth:`on_start` and call ``super()``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import ClassVar
+
+import numpy as np
+
+from controller.base import Controller
+from controller.ik import ACTIONS, AnkleOffset, ik_targets
+from harness.component import Port, PortInfo
+from harness.spec import ports_from_spec
+
+DECISION_INTERVAL = 0.1  # s, default: see docs/decisions.md, "A decision interval"
+
+DECISION_PORTS: tuple[PortInfo, ...] = (
+    Port(
+        "decision_interval",
+        "parameter",
+        start=DECISION_INTERVAL,
+        unit="s",
+        description="time between two decisions; the action is spread over it",
+    ),
+    Port(
+        "decision",
+        "output",
+        type="Boolean",
+        start=False,
+        description="true on the step at which a decision was taken",
+    ),
+)
+
+
+def decision_steps(interval: float, step: float) -> int:
+    """Servo steps per decision; the interval must be a whole number of steps."""
+    if not (math.isfinite(interval) and interval > 0.0):
+        raise ValueError(f"decision_interval = {interval!r} s must be a positive number")
+    n = round(interval / step)
+    if n < 1 or abs(n * step - interval) > 1e-9 * max(1.0, interval):
+        raise ValueError(
+            f"decision_interval = {interval!r} s must be a whole number of communication "
+            f"steps ({step:g} s)"
+        )
+    return n
+
+
+class DiscreteActionController(Controller):
+    """Base class: decide every interval among ACTIONS, ramp the change, IK to the targets."""
+
+    ports: ClassVar = (*ports_from_spec("controller"), *DECISION_PORTS)
+
+    def __init__(self, name: str = "controller") -> None:
+        super().__init__(name)
+        self.offset = AnkleOffset()
+        self._decision_vr = self.vr["decision"]
+        self._left = 0  # servo steps left in the current decision's ramp
+        self._per_step = np.zeros(2)
+
+    @property
+    def decision_interval(self) -> float:
+        return float(self.get_value("decision_interval"))
+
+    def on_start(self) -> None:
+        # A bad value ends the trial with its message: here if it is not a positive number,
+        # at the first decision if it is not a whole number of communication steps.
+        interval = self.decision_interval
+        if not (math.isfinite(interval) and interval > 0.0):
+            raise ValueError(f"decision_interval = {interval!r} s must be a positive number")
+        self.offset.reset()
+        self._left = 0
+        self._per_step[:] = 0.0
+
+    def control(self, t: float, state: np.ndarray) -> Mapping[str, float]:
+        h = self.step
+        decided = self._left <= 0
+        if decided:
+            n = decision_steps(self.decision_interval, h)
+            pitch, roll = ACTIONS[self.choose(t, state)]
+            self.set_action(float(pitch), float(roll))
+            self._per_step[0], self._per_step[1] = pitch / n, roll / n
+            self._left = n
+        self.values[self._decision_vr] = decided
+        self._left -= 1
+        o_p, o_r = self.offset.advance(self._per_step, h)
+        return ik_targets(o_p, o_r)
+
+    # ---- what a subclass overrides -------------------------------------------------------
+    def choose(self, t: float, state: np.ndarray) -> int:
+        """The action index (into ACTIONS) for the decision at ``t`` from the state S."""
+        raise NotImplementedError
