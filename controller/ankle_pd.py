@@ -58,7 +58,8 @@ from typing import Any
 import numpy as np
 
 from controller.base import Controller
-from controller.ik import OFFSET_LIMITS, AnkleOffset, ik_targets
+from controller.discrete import ik_family
+from controller.ik import IK_PORT, AnkleOffset, IKFamily, ik_targets, offset_limits
 from harness.component import Port, PortInfo
 from harness.spec import ports_from_spec
 
@@ -111,7 +112,7 @@ class AnklePDLaw:
     ``ankle-pd-discrete`` (which follows it with the discrete actions).
     """
 
-    def __init__(self, gains: AnklePDGains) -> None:
+    def __init__(self, gains: AnklePDGains, family: int = IKFamily.PARALLEL) -> None:
         for name, value in asdict(gains).items():
             if not math.isfinite(value):
                 raise ValueError(f"ankle-pd parameter {name} = {value!r} is not finite")
@@ -129,13 +130,14 @@ class AnklePDLaw:
         self.error = np.zeros(2)  # ē, low-passed CoP error (m)
         self.v = np.zeros(2)  # second integral (rad/s)
         self.u = np.zeros(2)  # integral (rad)
-        self.offset = AnkleOffset()  # o, the commanded ankle offset (rad)
+        self.limits = offset_limits(family)
+        self.offset = AnkleOffset(family)  # o, the commanded ankle offset (rad)
 
     def update(
         self, state: np.ndarray, cop_valid: bool, cop_desired: tuple[float, float], h: float
     ) -> np.ndarray:
         """Advance one step of ``h`` s; returns the offset o (rad, pitch and roll)."""
-        lo, hi = OFFSET_LIMITS[:, 0], OFFSET_LIMITS[:, 1]
+        lo, hi = self.limits[:, 0], self.limits[:, 1]
         if cop_valid:
             # Without a valid CoP (both feet unloaded) the memory is held, not fed a stale
             # value.
@@ -161,7 +163,7 @@ class AnklePDLaw:
 
 class AnklePDController(Controller):
     description = "classical ankle strategy: integral feedback of the CoP error through the IK"
-    ports = (*ports_from_spec("controller"), *gain_ports())
+    ports = (*ports_from_spec("controller"), IK_PORT, *gain_ports())
 
     def gains(self) -> AnklePDGains:
         """The gains of this trial, read from the parameter ports."""
@@ -169,7 +171,8 @@ class AnklePDController(Controller):
         return AnklePDGains(**values)
 
     def on_start(self) -> None:
-        self.law = AnklePDLaw(self.gains())
+        self.family = ik_family(int(self.get_value("ik")))
+        self.law = AnklePDLaw(self.gains(), self.family)
         self._last = np.zeros(2)
 
     def control(self, t: float, state: np.ndarray) -> Mapping[str, float]:
@@ -177,4 +180,4 @@ class AnklePDController(Controller):
         change = offset - self._last
         self._last = offset.copy()
         self.set_action(change[0], change[1])
-        return ik_targets(offset[0], offset[1])
+        return ik_targets(offset[0], offset[1], self.family)

@@ -19,18 +19,18 @@ import numpy as np
 
 from controller.ankle_pd import DEFAULT_GAINS, AnklePDGains, AnklePDLaw, gain_ports
 from controller.discrete import DECISION_PORTS, DiscreteActionController
-from controller.ik import ACTION_LEVELS
+from controller.ik import ACTION_LEVELS, IK_PORT
 from harness.spec import ports_from_spec
 
 
 class DiscreteAnklePDController(DiscreteActionController):
     description = "ankle-pd through the 121 discrete actions (nearest level per axis)"
-    ports = (*ports_from_spec("controller"), *DECISION_PORTS, *gain_ports())
+    ports = (*ports_from_spec("controller"), *DECISION_PORTS, IK_PORT, *gain_ports())
 
     def on_start(self) -> None:
         super().on_start()
         values = {name: float(self.get_value(name)) for name in asdict(DEFAULT_GAINS)}
-        self.law = AnklePDLaw(AnklePDGains(**values))
+        self.law = AnklePDLaw(AnklePDGains(**values), self.family)
 
     def control(self, t: float, state: np.ndarray) -> Mapping[str, float]:
         self._command = self.law.update(state, self.cop_valid, self.cop_desired, self.step)

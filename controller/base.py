@@ -44,10 +44,12 @@ robot, whose only balance sensors in the study are the foot FSRs and the joint e
 
 What it returns: the 10 joint targets by joint name (rad), written to the outputs
 ``target_<joint>``; the plant's position servos follow them within their torque and speed
-limits, and clamp them to the joint limits. A controller that acts through the paper's 2-D
-action (a change of the ankle offset per step, see :mod:`controller.ik`) maps the offset to
-the targets with :func:`controller.ik.ik_targets` and reports the action on the outputs
-``action_pitch``, ``action_roll`` with :meth:`Controller.set_action`.
+limits, and clamp them to the joint limits. A controller may map an ankle offset to the
+targets with :func:`controller.ik.ik_targets` and report what it changed on the outputs
+``action_pitch``, ``action_roll`` with :meth:`Controller.set_action`. A controller that acts
+through the paper's 121 discrete actions subclasses
+:class:`controller.discrete.DiscreteActionController` instead and only chooses an action
+index per decision; the decision interval, the ramp, the offset and the IK are done there.
 
 Life cycle: :meth:`Controller.on_start` runs at the start of every trial, after the
 parameters are set (seed a generator there, clear integrators); :meth:`Controller.control`

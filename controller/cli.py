@@ -43,7 +43,13 @@ import click
 )
 @click.option("--episodes", default=None, type=int, help="Override the profile's episode count.")
 @click.option(
-    "--max-steps", default=None, type=int, help="Override the profile's budget of control steps."
+    "--max-steps", default=None, type=int, help="Override the profile's budget of decisions."
+)
+@click.option(
+    "--decision-interval",
+    default=None,
+    type=float,
+    help="Seconds between two of the learner's decisions [default: 0.1].",
 )
 def dqn(
     lam: float | None,
@@ -55,6 +61,7 @@ def dqn(
     table: Path | None,
     episodes: int | None,
     max_steps: int | None,
+    decision_interval: float | None,
 ) -> None:
     """Train DQN(λ) on the co-simulated robot (with the HGP's reduced action sets unless
     --no-hgp); the `hgp-dqn` and `dqn` controllers load the weights it writes."""
@@ -65,7 +72,12 @@ def dqn(
     from controller.dqn_train import make_profile, train_dqn
 
     settings = make_profile(
-        profile, lam=lam, use_hgp=not no_hgp, episodes=episodes, max_steps=max_steps
+        profile,
+        lam=lam,
+        use_hgp=not no_hgp,
+        episodes=episodes,
+        max_steps=max_steps,
+        decision_interval=decision_interval,
     )
     # Episodes are the unit the user sets; the bar shows them on a terminal only.
     bar = tqdm(total=settings.episodes, unit="episode", file=sys.stderr,

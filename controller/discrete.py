@@ -18,7 +18,8 @@ Everything after the choice is here, the same for every such controller:
   steps, so the largest action (0.1 rad per 0.1 s) is 1 rad/s, within the servos' speed.
 * **Offset and IK.** The changes accumulate into the ankle offset
   (:class:`controller.ik.AnkleOffset`, braking smoothly at its limits) and
-  :func:`controller.ik.ik_targets` maps it to the 10 joint targets.
+  :func:`controller.ik.ik_targets` maps it to the 10 joint targets, in the IK family of the
+  parameter ``ik`` (0 parallelogram, the default; 1 level pelvis).
 * **Outputs.** ``action_pitch`` / ``action_roll`` hold the decision's action for the whole
   interval; the output ``decision`` is 1 on the step a decision was taken, else 0.
 
@@ -34,7 +35,7 @@ from typing import ClassVar
 import numpy as np
 
 from controller.base import Controller
-from controller.ik import ACTIONS, AnkleOffset, ik_targets
+from controller.ik import ACTIONS, IK_PORT, AnkleOffset, IKFamily, ik_targets
 from harness.component import Port, PortInfo
 from harness.spec import ports_from_spec
 
@@ -71,14 +72,24 @@ def decision_steps(interval: float, step: float) -> int:
     return n
 
 
+def ik_family(value: int) -> IKFamily:
+    """The IK family of the parameter ``ik``; a clear error for another value."""
+    try:
+        return IKFamily(value)
+    except ValueError:
+        allowed = ", ".join(f"{int(f)} ({f.name.lower()})" for f in IKFamily)
+        raise ValueError(f"ik = {value!r} is not an IK family; allowed: {allowed}") from None
+
+
 class DiscreteActionController(Controller):
     """Base class: decide every interval among ACTIONS, ramp the change, IK to the targets."""
 
-    ports: ClassVar = (*ports_from_spec("controller"), *DECISION_PORTS)
+    ports: ClassVar = (*ports_from_spec("controller"), *DECISION_PORTS, IK_PORT)
 
     def __init__(self, name: str = "controller") -> None:
         super().__init__(name)
-        self.offset = AnkleOffset()
+        self.family = IKFamily.PARALLEL
+        self.offset = AnkleOffset(self.family)
         self._decision_vr = self.vr["decision"]
         self._left = 0  # servo steps left in the current decision's ramp
         self._per_step = np.zeros(2)
@@ -93,7 +104,8 @@ class DiscreteActionController(Controller):
         interval = self.decision_interval
         if not (math.isfinite(interval) and interval > 0.0):
             raise ValueError(f"decision_interval = {interval!r} s must be a positive number")
-        self.offset.reset()
+        self.family = ik_family(int(self.get_value("ik")))
+        self.offset = AnkleOffset(self.family)
         self._left = 0
         self._per_step[:] = 0.0
 
@@ -109,7 +121,7 @@ class DiscreteActionController(Controller):
         self.values[self._decision_vr] = decided
         self._left -= 1
         o_p, o_r = self.offset.advance(self._per_step, h)
-        return ik_targets(o_p, o_r)
+        return ik_targets(o_p, o_r, self.family)
 
     # ---- what a subclass overrides -------------------------------------------------------
     def choose(self, t: float, state: np.ndarray) -> int:

@@ -35,6 +35,7 @@ import numpy as np
 import pandas as pd
 import torch
 
+from controller.discrete import DECISION_INTERVAL
 from controller.dqn_lambda import DQNConfig, DQNLambda, LearningController
 from harness.errors import HarnessError
 from harness.io import file_sha256, write_csv_atomic, write_json_atomic
@@ -65,7 +66,8 @@ class TrainProfile:
     name: str
     episodes: int
     episode_length_s: float
-    max_steps: int  # a budget of control steps over the whole run (the run stops there)
+    max_steps: int  # a budget of decisions over the whole run (the run stops there)
+    decision_interval: float = DECISION_INTERVAL  # s between two of the learner's decisions
     fx: float = 0.0333
     fy: float = 0.0333
     mx: float = 20.0
@@ -75,8 +77,8 @@ class TrainProfile:
 
 
 PROFILES: dict[str, TrainProfile] = {
-    # About ten minutes on 2 cores: up to 1500 episodes of at most one platform period
-    # (30 s) and 150 000 control steps in all (early episodes end at a fall within a second).
+    # Up to 1500 episodes of at most one platform period (30 s) and 150 000 decisions in all
+    # (early episodes end at a fall within seconds).
     "quick": TrainProfile(
         name="quick",
         episodes=1500,
@@ -111,9 +113,14 @@ def make_profile(
     use_hgp: bool = True,
     episodes: int | None = None,
     max_steps: int | None = None,
+    decision_interval: float | None = None,
 ) -> TrainProfile:
     """A named profile with the command line's overrides (checked)."""
     profile = get_profile(name)
+    if decision_interval is not None:
+        if not (math.isfinite(decision_interval) and decision_interval > 0.0):
+            raise HarnessError(f"--decision-interval {decision_interval!r} must be > 0")
+        profile = replace(profile, decision_interval=float(decision_interval))
     dqn = replace(profile.dqn, use_hgp=use_hgp, lam=profile.dqn.lam if lam is None else lam)
     for option, value in (("--episodes", episodes), ("--max-steps", max_steps)):
         if value is not None and value < 1:
@@ -271,6 +278,7 @@ def _train(
         start_episode = len(rows)
         wall_before = float(state["wall_s"])
     trial.controller = LearningController(agent, name="controller")
+    trial.controller_parameters = {"decision_interval": profile.decision_interval}
     scenario = Scenario(
         fx=profile.fx, fy=profile.fy, mx=profile.mx, my=profile.my,
         duration=profile.episode_length_s, max_duration=profile.episode_length_s,

@@ -1,4 +1,4 @@
-"""Picture of the IK (controller.ik) drawn from forward kinematics of its own postures.
+"""Picture of the level-pelvis IK (controller.ik_level) from forward kinematics of its postures.
 
 ``python -m controller.ik_figure docs/img/ik.png`` draws, in the world frame, the legs, the
 pelvis and the upper body's COM of the IK postures of three platform tilts: 30° of roll
@@ -16,7 +16,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from controller.ik import LEG, correction, ik_targets, link_poses
+from controller.ik import IKFamily, ik_targets
+from controller.ik_level import LEG, correction, link_poses
 from harness.plant_initial import platform_rotation
 
 if TYPE_CHECKING:
@@ -39,7 +40,7 @@ def draw(path: str | Path | None = None) -> Figure:
     for ax, (title, roll_deg, pitch_deg, axis) in zip(axes, CASES, strict=True):
         roll, pitch = math.radians(roll_deg), math.radians(pitch_deg)
         R = platform_rotation(roll, pitch)
-        targets = ik_targets(pitch, roll)
+        targets = ik_targets(pitch, roll, IKFamily.LEVEL)
         poses = link_poses(targets)
 
         def world(p: np.ndarray, R: np.ndarray = R, axis: int = axis) -> tuple[float, float]:
@@ -81,8 +82,8 @@ def draw(path: str | Path | None = None) -> Figure:
     axes[0].set_ylabel("z up (m, world)")
     axes[0].legend(fontsize=7, loc="upper right")
     fig.suptitle(
-        "IK postures of the platform's own tilt: pelvis level, upper body above the standing "
-        "COM's projection (dotted), uphill leg shortened by its knee",
+        "Level-pelvis IK (ik = 1) of the platform's own tilt: pelvis level, upper body above "
+        "the standing COM's projection (dotted), uphill leg shortened by its knee",
         fontsize=10,
     )
     fig.tight_layout()

@@ -16,19 +16,25 @@ import click
 )
 @click.option("--seed", default=0, show_default=True, type=int, help="Seed of the whole run.")
 @click.option(
+    "--decision-interval",
+    default=None,
+    type=float,
+    help="Seconds between two decisions of the data-collection policy [default: 0.1].",
+)
+@click.option(
     "--out",
     default=Path("results/train/hgp"),
     show_default=True,
     type=click.Path(path_type=Path),
     help="Folder for transitions.npz, hgp_table.npz and manifest.json.",
 )
-def hgp(profile: str, seed: int, out: Path) -> None:
+def hgp(profile: str, seed: int, decision_interval: float | None, out: Path) -> None:
     """Collect random-action data on the plant, fit the two-layer HGP, write the reduced
     action table that the `hgp` controller loads."""
     from gp.train import get_profile, train_hgp
 
     get_profile(profile)  # an unknown profile fails before any simulation starts
-    result = train_hgp(profile, seed, out)
+    result = train_hgp(profile, seed, out, decision_interval=decision_interval)
     m = result.manifest
     click.echo(
         f"{result.table_path}: {m['grid_states']} states, "

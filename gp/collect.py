@@ -32,6 +32,7 @@ false at k or k + 1) are dropped.
 from __future__ import annotations
 
 import json
+import math
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -40,7 +41,7 @@ from typing import Any
 
 import numpy as np
 
-from controller.discrete import DiscreteActionController
+from controller.discrete import DECISION_INTERVAL, DiscreteActionController
 from controller.ik import ACTIONS
 from harness.errors import HarnessError
 from harness.io import write_json_atomic, write_npz_atomic
@@ -98,9 +99,12 @@ class CollectSettings:
     episode_length_s: float = 20.0
     frequency_hz: tuple[float, float] = (0.0333, 0.25)
     magnitude_deg: tuple[float, float] = (5.0, 30.0)
-    hold_steps: tuple[int, int] = (1, 1)
+    hold_steps: tuple[int, int] = (1, 1)  # decisions an action is repeated for
+    decision_interval: float = DECISION_INTERVAL  # s between two decisions
 
     def __post_init__(self) -> None:
+        if not (math.isfinite(self.decision_interval) and self.decision_interval > 0):
+            raise HarnessError(f"--decision-interval {self.decision_interval!r} must be > 0")
         if self.episodes < 1 or self.episode_length_s <= 0:
             raise HarnessError(
                 f"collection needs episodes >= 1 and a positive episode length; got "
@@ -229,6 +233,7 @@ def collect(
     rng = np.random.default_rng(np.random.SeedSequence([seed, 0x5CE]))
     trial = Trial("hold")  # the loop of a trial; its controller is replaced below
     trial.controller = RandomActionController(name="controller", hold_steps=settings.hold_steps)
+    trial.controller_parameters = {"decision_interval": settings.decision_interval}
     parts: list[dict[str, np.ndarray]] = []
     episodes: list[dict[str, Any]] = []
     wall = time.perf_counter()

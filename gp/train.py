@@ -19,7 +19,7 @@ from __future__ import annotations
 import logging
 import platform
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -119,9 +119,14 @@ def fit_from_data(
     )
 
 
-def train_hgp(profile_name: str, seed: int, out: Path | str) -> TrainResult:
+def train_hgp(
+    profile_name: str, seed: int, out: Path | str, decision_interval: float | None = None
+) -> TrainResult:
     """Run the whole pipeline and write its artifacts into ``out``."""
     profile = get_profile(profile_name)
+    if decision_interval is not None:
+        collect_settings = replace(profile.collect, decision_interval=float(decision_interval))
+        profile = replace(profile, collect=collect_settings)
     if seed < 0:
         raise HarnessError(f"seed = {seed!r} must be >= 0")
     out = Path(out)
@@ -142,7 +147,8 @@ def train_hgp(profile_name: str, seed: int, out: Path | str) -> TrainResult:
     result = fit_from_data(data, profile, seed, (float(target[0]), float(target[1])))
     table_path = result.table.save(out / TABLE_NAME)
     manifest = {
-        "command": f"harness train hgp --profile {profile.name} --seed {seed}",
+        "command": f"harness train hgp --profile {profile.name} --seed {seed}"
+        + (f" --decision-interval {decision_interval:g}" if decision_interval is not None else ""),
         "profile": asdict(profile),
         "seed": seed,
         "tuples": len(data),

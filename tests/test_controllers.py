@@ -443,3 +443,42 @@ def test_ankle_pd_stands_where_hold_falls() -> None:
     # far inside the support (its lateral edges are 80 mm from the desired CoP); most of
     # the error is the 20° roll that the hip-roll limit leaves uncompensated
     assert math.isfinite(mean_err) and mean_err < 0.04
+
+
+def _ankle_pd_trials(
+    scenario: Scenario, seeds: range, timeseries: bool = False, controller: str = "ankle-pd"
+) -> list:
+    trial = Trial(controller)
+    try:
+        return [trial.run(scenario, seed, timeseries=timeseries) for seed in seeds]
+    finally:
+        trial.close()
+
+
+def test_ankle_pd_stands_at_30_degrees_on_both_axes_with_the_level_ik() -> None:
+    """Table 1's setting, 0.0333 Hz and ±30° on both axes, ten seeds: with the level-pelvis IK
+    (``ik = 1``, the paper's Eq. 1) ankle-pd stands; with the parallelogram it falls at 5.5 s.
+    Measured: 18.7 mm mean true CoP error."""
+    scenario = Scenario(fx=0.0333, fy=0.0333, mx=30.0, my=30.0)
+    results = _ankle_pd_trials(scenario, SEEDS, controller="ankle-pd[ik=1]")
+    for r in results:
+        assert r.summary["status"] == "ok" and r.summary["success"], r.summary
+    errors = [r.summary["cop_err_true_mean_m"] for r in results]
+    assert float(np.mean(errors)) < 0.03
+
+
+def test_ankle_pd_moves_the_contact_forces_smoothly() -> None:
+    """At 0.0333 Hz, 20°, seeds 0-2: the summed FSR force of each foot never changes by more
+    than 1.5 N from one 10 ms step to the next. (Where an offset stopped at its limit in one
+    step, or the uphill knee started to bend at once as the roll crossed zero, single steps
+    jumped 2.8-4.4 N; braked and rounded, measured at most 0.33 N.) Both IK families."""
+    scenario = Scenario(fx=0.0333, fy=0.0333, mx=20.0, my=20.0)
+    results = _ankle_pd_trials(scenario, range(3), True)
+    results += _ankle_pd_trials(scenario, range(3), True, controller="ankle-pd[ik=1]")
+    for r in results:
+        frame = r.timeseries
+        assert frame is not None and r.summary["success"]
+        for foot in "LR":
+            force = frame[[c for c in frame.columns if c.startswith(f"plant_fsr_{foot}")]]
+            jumps = np.abs(np.diff(force.sum(axis=1).to_numpy()))
+            assert jumps.max() < 1.5, (foot, jumps.max(), frame["time_s"].iloc[jumps.argmax()])

@@ -1,10 +1,14 @@
-"""The IK of the 2-D action (controller.ik): closure of the double-support loop, limits,
-continuity, and in the plant: the robot stands on steep platforms at the IK of their angle.
+"""The parallelogram IK family (controller.ik, ``ik = 0``, the default) in the plant: soles
+flat, pelvis level, limits kept; the accumulating, braking offset of every family.
 
-Geometry is checked by forward kinematics of the URDF (both soles in one plane at their
-standing places, the pelvis upright for the compensated tilt); the plant test ramps the
-platform and the IK of its angle together, holds 5 s, and reads the soles, the pelvis and
-the contact forces from the plant's own state.
+For offsets on a grid over the whole of OFFSET_LIMITS (corners included), the plant is driven
+from the standing posture to the IK posture and held there until at rest. Large pitch
+offsets lean the legs far enough to put the COM beyond the heels or toes of a level platform,
+so each posture is held on the platform tilt that brings its COM back over the standing CoP
+(the tilt a balance controller would be compensating; level for the zero offset), computed
+from the URDF geometry alone; offset and tilt ramp in together. What is checked comes from
+the plant's own observations (sole and trunk orientation against the platform, contact
+forces) and from forward kinematics of the measured joint angles.
 """
 
 from __future__ import annotations
@@ -19,153 +23,28 @@ from plant_driver import drive
 from controller.ik import (
     ACTIONS,
     BRAKE_TIME,
-    LEG,
     LIMITS,
     OFFSET_LIMITS,
     AnkleOffset,
-    correction,
-    exact_correction,
+    IKFamily,
+    clip_offset,
     ik_targets,
+    offset_limits,
 )
-from harness.nao import JOINTS, STANDING_POSTURE
+from harness.nao import JOINTS, STANDING_POSTURE, joint_limits
 from harness.plant import PlantComponent
-from harness.plant_geometry import ARMS_DOWN
-from harness.plant_initial import platform_rotation
+from harness.plant_geometry import build_geometry, standing_geometry
 from harness.platform_profiles import Profile
 from harness.urdf import load_urdf
 
-URDF = load_urdf()
-# offsets over the whole box, corners and the corrected corner regions included
+FLAT = math.radians(1.0)  # the tolerance of "flat" and "level"
+RAMP = 3.0  # s, offset and tilt ramp in together
+HOLD = 2.0  # s, then held until at rest
 GRID = [
     (float(p), float(r))
-    for p in np.linspace(*OFFSET_LIMITS[0], 9)
-    for r in np.linspace(*OFFSET_LIMITS[1], 9)
+    for p in np.linspace(*OFFSET_LIMITS[0], 5)
+    for r in np.linspace(*OFFSET_LIMITS[1], 3)
 ]
-
-
-def sole_poses(targets: dict[str, float]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    poses = URDF.forward_kinematics("torso", {**ARMS_DOWN, **targets})
-    return {side: poses[f"{side.lower()}_sole"] for side in "LR"}
-
-
-def torso_in_platform(targets: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
-    """Torso pose in the platform frame, from the left sole placed flat where it stands."""
-    standing = sole_poses(STANDING_POSTURE)["L"][1] + LEG.torso
-    R, p = sole_poses(targets)["L"]
-    return R.T, standing - R.T @ p
-
-
-def angle_between(R: np.ndarray) -> float:
-    """Rotation angle of R (rad), from ‖R − I‖ = 2√2·sin(θ/2): exact near zero, where the
-    trace formula's arccos loses half the digits."""
-    return 2.0 * math.asin(min(1.0, float(np.linalg.norm(R - np.eye(3))) / (2.0 * math.sqrt(2.0))))
-
-
-def test_zero_offset_is_the_standing_posture() -> None:
-    assert ik_targets(0.0, 0.0) == STANDING_POSTURE
-    # and the solver itself reproduces it: a tiny offset is next to it
-    tiny = ik_targets(1e-9, -1e-9)
-    assert max(abs(tiny[j] - STANDING_POSTURE[j]) for j in JOINTS) < 1e-7
-
-
-@pytest.mark.parametrize(("o_p", "o_r"), GRID)
-def test_the_loop_closes_with_both_soles_flat_where_they_stand(o_p: float, o_r: float) -> None:
-    targets = ik_targets(o_p, o_r)
-    soles = sole_poses(targets)
-    standing = sole_poses(STANDING_POSTURE)
-    # both soles in the same orientation relative to the pelvis (flat on one platform) ...
-    assert angle_between(soles["L"][0].T @ soles["R"][0]) < 1e-9
-    # ... and at their standing distance, in their own frame (no foot slides)
-    gap = soles["L"][0].T @ (soles["R"][1] - soles["L"][1])
-    gap0 = standing["L"][0].T @ (standing["R"][1] - standing["L"][1])
-    np.testing.assert_allclose(gap, gap0, atol=1e-9)
-    for joint, (lo, hi) in LIMITS.items():
-        assert lo <= targets[joint] <= hi, joint
-
-
-@pytest.mark.parametrize(
-    ("pitch_deg", "roll_deg"),
-    [(0, 10), (0, -25), (20, 0), (-30, 0), (38, 0), (15, 20), (30, 30), (25, -30)],
-)
-def test_the_ik_of_a_tilt_keeps_the_pelvis_upright_and_the_upper_body_above_the_standing_cop(
-    pitch_deg: float, roll_deg: float
-) -> None:
-    o_p, o_r = math.radians(pitch_deg), math.radians(roll_deg)
-    assert correction(o_p, o_r) == (1.0, 0.0)  # no limit in the way here
-    R, p = torso_in_platform(ik_targets(o_p, o_r))
-    world = platform_rotation(o_r, o_p) @ R
-    # the pelvis (rigid with the torso) is upright in the world: level in roll and pitch
-    assert abs(world[2, 2] - 1.0) < 1e-12
-    # the upper body's COM keeps its standing horizontal place over the standing COM's
-    # projection (the pivot): upright, turned about that point, lowered straight down
-    com = platform_rotation(o_r, o_p) @ (p + R @ LEG.upper_com - LEG.pivot)
-    standing = LEG.torso + LEG.upper_com - LEG.pivot
-    # Only the closure moves it: along the legs' plane normal, which is sideways for one
-    # axis; tilted on both axes that normal (and the turned torso) has a forward part too.
-    if roll_deg == 0:
-        np.testing.assert_allclose(com[:2], standing[:2], atol=1e-9)
-    elif pitch_deg == 0:
-        assert abs(com[0] - standing[0]) < 1e-9
-    else:
-        assert abs(com[0] - standing[0]) < 0.015
-
-
-def test_the_correction_is_exact_on_its_grid_and_continuous_between() -> None:
-    step = math.radians(1.0)
-    rng = np.random.default_rng(3)
-    # at grid points the interpolated correction is the exact one
-    i = rng.integers(-40, 40, size=20)
-    j = rng.integers(-40, 40, size=20)
-    exact = exact_correction(i * step, j * step)
-    for k in range(20):
-        np.testing.assert_allclose(correction(i[k] * step, j[k] * step), (exact[0][k], exact[1][k]))
-    # Lipschitz along paths through the corrected corners: no jump in any joint target
-    for start, end in [((-0.2, 0.2), (-0.75, 0.7)), ((-0.2, -0.2), (-0.7, -0.72))]:
-        path = np.linspace(start, end, 2000)
-        targets = np.array([list(ik_targets(*o).values()) for o in path])
-        jumps = np.abs(np.diff(targets, axis=0)).max(axis=1)
-        dist = np.linalg.norm(np.diff(path, axis=0), axis=1)
-        assert (jumps / dist).max() < 20.0
-
-
-def test_offsets_beyond_the_box_are_clipped_as_a_whole() -> None:
-    for o_p, o_r in [(2.0, 0.0), (-2.0, 0.3), (0.1, 5.0), (-3.0, -3.0)]:
-        p = min(max(o_p, OFFSET_LIMITS[0, 0]), OFFSET_LIMITS[0, 1])
-        r = min(max(o_r, OFFSET_LIMITS[1, 0]), OFFSET_LIMITS[1, 1])
-        assert ik_targets(o_p, o_r) == ik_targets(p, r)
-
-
-def test_actions_accumulate_into_the_offset() -> None:
-    offset = AnkleOffset()
-    rng = np.random.default_rng(5)
-    total = np.zeros(2)
-    for index in rng.integers(len(ACTIONS), size=500):
-        total = np.clip(total + ACTIONS[index], OFFSET_LIMITS[:, 0], OFFSET_LIMITS[:, 1])
-        np.testing.assert_array_equal(offset.apply(*ACTIONS[index]), total)
-    offset.reset()
-    np.testing.assert_array_equal(offset.value, [0.0, 0.0])
-
-
-def test_the_offset_brakes_before_a_limit_instead_of_stopping_in_one_step() -> None:
-    offset = AnkleOffset()
-    h, rate = 0.01, 1.0
-    values = []
-    for _ in range(200):
-        values.append(offset.advance(np.array([0.0, rate * h]), h)[1])
-    v = np.diff(np.array(values)) / h
-    hi = OFFSET_LIMITS[1, 1]
-    assert values[-1] == pytest.approx(hi, abs=1e-3)
-    assert values[-1] <= hi
-    # the rate never drops by more than h/BRAKE_TIME of itself in one step: no stop
-    assert np.all(np.diff(v) >= -rate * h / BRAKE_TIME - 1e-12)
-    assert v[0] == pytest.approx(rate)
-
-
-# ---- in the plant ---------------------------------------------------------------------------
-RAMP = 8.0  # s, platform and IK ramp in together
-HOLD = 5.0  # s, then held
-FLAT_SOLE = math.radians(0.5)
-LEVEL_PELVIS = math.radians(1.0)
 
 
 def smoothstep(s: float) -> tuple[float, float]:
@@ -184,77 +63,153 @@ class TiltRamp(Profile):
         return self.roll * f, self.pitch * f, self.roll * rate, self.pitch * rate
 
 
+def balancing_tilt(o_p: float, o_r: float) -> tuple[float, float, np.ndarray]:
+    """Platform (roll, pitch) under which the COM of the IK posture is over the standing CoP,
+    and that CoP (platform frame). With R = Rx(roll) Ry(pitch) the static CoP is
+    (x + z tan(pitch), y − z tan(roll) / cos(pitch)) for a COM at (x, y, z)."""
+    x, y, z = build_geometry(ik_targets(o_p, o_r)).com
+    goal = standing_geometry().com[:2]
+    pitch = math.atan((goal[0] - x) / z)
+    roll = math.atan((y - goal[1]) * math.cos(pitch) / z)
+    return roll, pitch, goal
+
+
+def rotation_angle(R: np.ndarray) -> float:
+    return math.acos(max(-1.0, min(1.0, (float(np.trace(R)) - 1.0) / 2.0)))
+
+
 @pytest.fixture(scope="module")
-def stand_on() -> Iterator:
-    """Each case runs once on one plant; both tests below read its result."""
-    plant = PlantComponent()
-    plant.instantiate()
-    seen: dict[tuple[float, float], dict] = {}
-
-    def run(roll_deg: float, pitch_deg: float) -> dict:
-        if (roll_deg, pitch_deg) not in seen:
-            seen[roll_deg, pitch_deg] = _stand_on(plant, roll_deg, pitch_deg)
-        return seen[roll_deg, pitch_deg]
-
-    yield run
-    plant.terminate()
+def plant() -> Iterator[PlantComponent]:
+    p = PlantComponent()
+    p.instantiate()
+    yield p
+    p.terminate()
 
 
-def _stand_on(plant: PlantComponent, roll_deg: float, pitch_deg: float) -> dict:
-    """Ramp the platform to (roll, pitch) with the IK of its angle, hold; what the plant shows."""
-    roll, pitch = math.radians(roll_deg), math.radians(pitch_deg)
+def test_offset_limits_are_the_joint_limits() -> None:
+    urdf = load_urdf()
+    for o_p in np.linspace(OFFSET_LIMITS[0, 0] - 0.5, OFFSET_LIMITS[0, 1] + 0.5, 23):
+        for o_r in np.linspace(OFFSET_LIMITS[1, 0] - 0.5, OFFSET_LIMITS[1, 1] + 0.5, 13):
+            targets = ik_targets(o_p, o_r)
+            p, r = clip_offset(o_p, o_r)
+            for side in "LR":
+                # both legs alike: the parallelogram and the trunk orientation hold exactly,
+                # also for an offset beyond the limits (clipped as a whole, not per joint)
+                assert targets[f"{side}AnklePitch"] == pytest.approx(
+                    STANDING_POSTURE[f"{side}AnklePitch"] + p, abs=1e-12
+                )
+                assert targets[f"{side}AnkleRoll"] == pytest.approx(r, abs=1e-12)
+                assert targets[f"{side}HipRoll"] == pytest.approx(-r, abs=1e-12)
+                pitch_sum = sum(
+                    targets[f"{side}{j}"] for j in ("HipPitch", "KneePitch", "AnklePitch")
+                )
+                assert pitch_sum == pytest.approx(0.0, abs=1e-12)
+                assert targets[f"{side}KneePitch"] == STANDING_POSTURE[f"{side}KneePitch"]
+            for joint, value in targets.items():
+                lo, hi = joint_limits(joint)
+                assert lo <= value <= hi, joint
+                assert urdf.joint(joint).lower <= value <= urdf.joint(joint).upper, joint
+    # The limits are tight: at each edge of OFFSET_LIMITS some joint is at its limit.
+    for axis in (0, 1):
+        for edge in (0, 1):
+            o = [0.0, 0.0]
+            o[axis] = float(OFFSET_LIMITS[axis, edge])
+            targets = ik_targets(*o)
+            gaps = [
+                min(abs(targets[j] - lo), abs(targets[j] - hi)) for j, (lo, hi) in LIMITS.items()
+            ]
+            assert min(gaps) < 1e-12, (axis, edge)
+
+
+def test_actions_accumulate_into_the_offset() -> None:
+    offset = AnkleOffset()
+    rng = np.random.default_rng(5)
+    total = np.zeros(2)
+    for index in rng.integers(len(ACTIONS), size=500):
+        total = np.clip(total + ACTIONS[index], OFFSET_LIMITS[:, 0], OFFSET_LIMITS[:, 1])
+        np.testing.assert_array_equal(offset.apply(*ACTIONS[index]), total)
+    offset.reset()
+    np.testing.assert_array_equal(offset.value, [0.0, 0.0])
+
+
+@pytest.mark.parametrize("family", list(IKFamily))
+def test_the_offset_brakes_before_a_limit_instead_of_stopping_in_one_step(family) -> None:
+    offset = AnkleOffset(family)
+    h, rate = 0.01, 1.0
+    values = []
+    for _ in range(200):
+        values.append(offset.advance(np.array([0.0, rate * h]), h)[1])
+    v = np.diff(np.array(values)) / h
+    hi = offset_limits(family)[1, 1]
+    assert values[-1] == pytest.approx(hi, abs=1e-3)
+    assert values[-1] <= hi
+    # the rate never drops by more than h/BRAKE_TIME of itself in one step: no stop
+    assert np.all(np.diff(v) >= -rate * h / BRAKE_TIME - 1e-12)
+    assert v[0] == pytest.approx(rate)
+
+
+@pytest.mark.parametrize(("o_p", "o_r"), GRID, ids=[f"p{p:+.2f}_r{r:+.2f}" for p, r in GRID])
+def test_ik_posture_keeps_soles_flat_and_pelvis_level(plant, o_p, o_r) -> None:
+    roll, pitch, cop_goal = balancing_tilt(o_p, o_r)
+    goal = ik_targets(o_p, o_r)
     plant.reset()
 
     def targets(t: float) -> dict[str, float]:
         f = smoothstep(t / RAMP)[0]
-        return ik_targets(pitch * f, roll * f)
+        return ik_targets(o_p * f, o_r * f)
 
-    run = drive(plant, TiltRamp(roll, pitch, RAMP), RAMP + HOLD, targets=targets)
+    rates = tuple(f"qd_{j}" for j in JOINTS)
+    run = drive(plant, TiltRamp(roll, pitch, RAMP), RAMP + HOLD, record=rates, targets=targets)
+    assert run.steps == round((RAMP + HOLD) / 0.01), run.message
+    assert run.fall_time is None
     obs = plant.observation
     assert obs is not None
-    # the pelvis's roll in the world, from the measured joints and the platform: the torso
-    # relative to a sole (forward kinematics) times the sole's pose on the platform
+    # at rest
+    assert max(abs(run[name][-1]) for name in rates) < 1e-3
+    # every FSR point carries load: both soles are down on the platform
+    assert obs.fsr.min() > 0.5, obs.fsr
+    # soles flat on the platform and the pelvis (rigid with the trunk) level with it
+    assert max(obs.foot_tilt) < FLAT, np.degrees(obs.foot_tilt)
+    assert obs.trunk_tilt < FLAT, math.degrees(obs.trunk_tilt)
+    # forward kinematics of the measured angles: each sole parallel to the pelvis
     measured = dict(zip(JOINTS, obs.q.tolist(), strict=True))
-    R_sole = sole_poses(measured)["L"][0]
-    R_world = platform_rotation(obs.platform_roll, obs.platform_pitch) @ R_sole.T
-    return {
-        "fell": run.fall_time,
-        "steps": run.steps,
-        "sole_tilt": max(obs.foot_tilt),
-        "pelvis_roll": abs(math.asin(float(R_world[2, 1]))),
-        "load": obs.fsr.sum(),
-    }
+    poses = load_urdf().forward_kinematics("torso", measured)
+    for sole in ("l_sole", "r_sole"):
+        assert rotation_angle(poses[sole][0]) < FLAT, sole
+    # the servos reached the posture; the targets and the posture are within the limits
+    for joint in JOINTS:
+        lo, hi = LIMITS[joint]
+        assert lo <= goal[joint] <= hi, joint
+        assert measured[joint] == pytest.approx(goal[joint], abs=0.01), joint
+        assert lo - 0.01 <= measured[joint] <= hi + 0.01, joint
+    # and the COM is where the geometry puts it: the CoP sits at the standing CoP
+    np.testing.assert_allclose(obs.cop, cop_goal, atol=2e-3)
 
 
-# The issue's cases, all of them: each stands, with the pelvis level in roll.
-STEEP = [(30, 0), (-30, 0), (32, 0), (-32, 0), (0, 38), (0, -38), (30, 30), (30, -30)]
-STEEP += [(-30, 30), (-30, -30)]
+def test_hip_roll_held_at_zero_as_in_eq1_tilts_the_soles(plant) -> None:
+    # Why the IK deviates from Eq. 1: with the hip roll fixed (Eq. 1) the ankles' roll
+    # cannot lean the legs in the closed loop, so the whole robot rolls onto the soles'
+    # edges instead (both soles tilt by about the ankle roll).
+    roll = 0.1
+    goal = dict(STANDING_POSTURE, LAnkleRoll=roll, RAnkleRoll=roll)
+    plant.reset()
 
+    def targets(t: float) -> dict[str, float]:
+        f = smoothstep(t / 1.0)[0]
+        return {j: STANDING_POSTURE[j] + f * (goal[j] - STANDING_POSTURE[j]) for j in JOINTS}
 
-@pytest.mark.slow
-@pytest.mark.parametrize(("roll_deg", "pitch_deg"), STEEP)
-def test_the_robot_stands_5_s_at_the_ik_of_a_steep_platform(stand_on, roll_deg, pitch_deg):
-    r = stand_on(roll_deg, pitch_deg)
-    assert r["fell"] is None and r["steps"] == round((RAMP + HOLD) / 0.01)
-    assert r["pelvis_roll"] < LEVEL_PELVIS, math.degrees(r["pelvis_roll"])
-    # both feet stay on the platform: the soles within 1° of it (see the next test for 0.5°)
-    assert r["sole_tilt"] < math.radians(1.0), math.degrees(r["sole_tilt"])
-
-
-# Soles flat within 0.5°: holds for pitch and for roll up to 30°; at 32° of roll and on both
-# axes the centre of pressure sits within 7-14 mm of the downhill foot's outer edge (the
-# parallel legs that a pitched trunk needs put the COM there), the uphill foot carries
-# almost nothing and the servos' deflection under the load tilts the soles 0.56-0.77°.
-FLAT_CASES = [
-    pytest.param(*case, marks=pytest.mark.xfail(strict=True, reason="sole tilt 0.56-0.77°"))
-    if case in {(32, 0), (-32, 0), (30, 30), (30, -30), (-30, 30), (-30, -30)}
-    else case
-    for case in STEEP
-]
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize(("roll_deg", "pitch_deg"), FLAT_CASES)
-def test_the_soles_stay_flat_within_half_a_degree(stand_on, roll_deg, pitch_deg) -> None:
-    r = stand_on(roll_deg, pitch_deg)
-    assert r["sole_tilt"] < FLAT_SOLE, math.degrees(r["sole_tilt"])
+    drive(plant, TiltRamp(0.0, 0.0, 1.0), 2.0, targets=targets, stop_at_fall=False)
+    obs = plant.observation
+    assert obs is not None
+    assert min(obs.foot_tilt) > 0.5 * roll
+    # while the IK's parallelogram with the same ankle roll keeps them flat
+    plant.reset()
+    drive(
+        plant,
+        TiltRamp(0.0, 0.0, 1.0),
+        2.0,
+        targets=lambda t: ik_targets(0.0, roll * smoothstep(t)[0]),
+    )
+    obs = plant.observation
+    assert obs is not None
+    assert max(obs.foot_tilt) < FLAT

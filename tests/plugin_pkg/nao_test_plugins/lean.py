@@ -16,4 +16,4 @@ class LeanController(Controller):
     description = "test plug-in: leans the legs 0.02 rad backward over the first second"
 
     def control(self, t: float, state: np.ndarray) -> Mapping[str, float]:
-        return ik_targets(LEAN * min(t, 1.0), 0.0, self.standing)
+        return ik_targets(LEAN * min(t, 1.0), 0.0)
