@@ -18,13 +18,14 @@ from controller.dqn_train import CURVE_COLUMNS, make_profile, train_dqn
 from harness.errors import HarnessError
 from harness.io import file_sha256
 
-# Short episodes keep this near half a minute on 2 cores; learning starts at once.
+# Short episodes keep this near half a minute on 2 cores; learning starts at once (a 2 s
+# episode is at most 20 decisions, so the minibatch and the refresh are small too).
 EPISODES = 4
 
 
 def _profile(use_hgp: bool = True, episodes: int = EPISODES):
     p = make_profile("quick", lam=0.6, use_hgp=use_hgp, episodes=episodes)
-    dqn = replace(p.dqn, learning_starts=32, refresh_every=50)
+    dqn = replace(p.dqn, learning_starts=16, batch_size=16, refresh_every=20)
     return replace(p, episode_length_s=2.0, checkpoint_every=2, dqn=dqn)
 
 
