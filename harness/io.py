@@ -52,6 +52,19 @@ def write_json_atomic(data: Any, path: Path) -> Path:
     return path
 
 
+def write_bytes_atomic(data: bytes, path: Path) -> Path:
+    """A binary file (an MCAP log) written whole or not at all."""
+    fd, tmp = _atomic_target(path)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
 def write_npz_atomic(path: Path, **arrays: np.ndarray) -> Path:
     """Compressed ``.npz`` of plain arrays (loadable with ``allow_pickle=False``)."""
     fd, tmp = _atomic_target(path)

@@ -22,6 +22,11 @@ in nanoseconds, so that a log replays on the trial's own clock. Channels:
 The trial's summary row is stored as the metadata record ``trial``. There is no filtered FSR
 signal: the sensors filter the state S, not the forces, so FSRs come as the plant's forces and
 the readings with noise.
+
+A time series with the poses of :mod:`harness.poses` (a trial run as
+:class:`~harness.poses.PoseTrial`) also gets the 3-D channels of :mod:`harness.scene`
+(``/tf``, ``/scene/robot``, ``/scene/markers``) in Foxglove's protobuf schemas, which the
+Foxglove 3-D panel draws.
 """
 
 from __future__ import annotations
@@ -37,6 +42,7 @@ import numpy as np
 import pandas as pd
 
 from harness.nao import FSRS, JOINTS
+from harness.poses import FRAMES, has_poses, pose_columns
 from harness.reward import in_stable_region, rewards
 from harness.trial import FALL_CAUSES
 
@@ -173,6 +179,7 @@ def write_trial_mcap(
     times = [round(float(t) * 1e9) for t in data["time_s"]]
     writer = Writer(stream)
     writer.start(profile="", library="nao-balance-harness")
+    scene = _SceneChannels(writer, data) if has_poses(data) else None
     columns: dict[str, list[tuple[str, list[Any]]]] = {}
     channel_ids: dict[str, int] = {}
     for topic, fields in CHANNELS.items():
@@ -187,6 +194,8 @@ def write_trial_mcap(
         columns[topic] = [(name, _column_values(data, col, kind)) for name, col, kind, _ in fields]
     # Time-major order: a reader streaming the file sees every channel advance together.
     for i, t_ns in enumerate(times):
+        if scene is not None:
+            scene.add(i, t_ns)
         for topic, cols in columns.items():
             msg = {name: values[i] for name, values in cols}
             writer.add_message(
@@ -202,6 +211,64 @@ def write_trial_mcap(
     writer.finish()
 
 
+class _SceneChannels:
+    """The protobuf channels of :mod:`harness.scene`, written step by step."""
+
+    def __init__(self, writer: Any, data: pd.DataFrame) -> None:
+        from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
+        from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+        from mcap_protobuf.schema import register_schema
+
+        from harness import scene
+
+        self.writer = writer
+        self.scene = scene
+        # The schema record is the FileDescriptorSet of the published message: what
+        # Foxglove (and any protobuf reader) decodes the messages with.
+        tf_schema = register_schema(writer, FrameTransforms)
+        scene_schema = register_schema(writer, SceneUpdate)
+        self.channels = {
+            topic: writer.register_channel(
+                topic=topic, message_encoding="protobuf", schema_id=schema_id
+            )
+            for topic, schema_id in (
+                (scene.TF_TOPIC, tf_schema),
+                (scene.ROBOT_TOPIC, scene_schema),
+                (scene.MARKERS_TOPIC, scene_schema),
+            )
+        }
+        self.poses = np.stack(
+            [data[pose_columns(f)].to_numpy(float) for f in FRAMES], axis=1
+        )  # (steps, frames, 7)
+        self.fsr = data[[f"plant_fsr_{f}_N" for f in FSRS]].to_numpy(float)
+        self.cops = {
+            label: data[[f"{prefix}_x_m", f"{prefix}_y_m"]].to_numpy(float)
+            for label, prefix in (
+                ("true", "plant_cop"),
+                ("filtered", "sensors_cop"),
+                ("desired", "cop_desired"),
+            )
+        }
+
+    def _put(self, topic: str, message: Any, i: int, t_ns: int) -> None:
+        self.writer.add_message(
+            channel_id=self.channels[topic],
+            log_time=t_ns,
+            publish_time=t_ns,
+            sequence=i,
+            data=message.SerializeToString(),
+        )
+
+    def add(self, i: int, t_ns: int) -> None:
+        scene = self.scene
+        # Transforms first: a reader that meets the scene sees its frames already placed.
+        self._put(scene.TF_TOPIC, scene.frame_transforms(t_ns, self.poses[i]), i, t_ns)
+        if i == 0:
+            self._put(scene.ROBOT_TOPIC, scene.robot_scene(t_ns), i, t_ns)
+        cops = {label: (float(v[i, 0]), float(v[i, 1])) for label, v in self.cops.items()}
+        self._put(scene.MARKERS_TOPIC, scene.markers_scene(t_ns, self.fsr[i], cops), i, t_ns)
+
+
 def trial_mcap_bytes(frame: pd.DataFrame, summary: Mapping[str, Any], trial_id: str) -> bytes:
     """The MCAP log of a trial as bytes (built in the worker, written by the sweep)."""
     buffer = io.BytesIO()
@@ -210,12 +277,15 @@ def trial_mcap_bytes(frame: pd.DataFrame, summary: Mapping[str, Any], trial_id: 
 
 
 def read_channels(path: Path) -> dict[str, list[tuple[int, dict]]]:
-    """Every message of an MCAP trial log by topic: (log time ns, decoded JSON)."""
+    """Every message of the JSON channels of an MCAP trial log by topic: (log time ns,
+    decoded JSON). The protobuf channels of :mod:`harness.scene` are left out."""
     from mcap.reader import make_reader
 
     out: dict[str, list[tuple[int, dict]]] = {}
     with open(path, "rb") as f:
         reader = make_reader(f)
         for _, channel, message in reader.iter_messages(log_time_order=False):
+            if channel.message_encoding != "json":
+                continue
             out.setdefault(channel.topic, []).append((message.log_time, json.loads(message.data)))
     return out

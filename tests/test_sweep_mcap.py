@@ -11,6 +11,7 @@ from cli_helpers import run_harness
 from mcap.reader import make_reader
 
 from harness.mcap_log import CHANNELS
+from harness.scene import MARKERS_TOPIC, ROBOT_TOPIC, TF_TOPIC
 
 # (f_x = 0, f_y = 0.05) stands for 3 s at 20°; (0, 0.1) falls.
 TWO = ["--fx", "0", "--fy", "0.05,0.1", "--mx", "20", "--my", "20", "--seeds", "1",
@@ -32,15 +33,19 @@ def test_every_trial_log_reads_back_with_all_channels(tmp_path):
             reader = make_reader(f)
             summary = reader.get_summary()
             channels = {c.topic: c for c in summary.channels.values()}
-            assert set(channels) == set(CHANNELS)
+            # the JSON channels and the 3-D scene (tests/test_trial_scene.py reads that)
+            assert set(channels) == {*CHANNELS, TF_TOPIC, ROBOT_TOPIC, MARKERS_TOPIC}
             counts = {
                 c.topic: summary.statistics.channel_message_counts[cid]
                 for cid, c in summary.channels.items()
             }
             print(path.name, counts)
-            assert counts == dict.fromkeys(CHANNELS, n)
+            assert counts == {**dict.fromkeys(CHANNELS, n), TF_TOPIC: n, MARKERS_TOPIC: n,
+                              ROBOT_TOPIC: 1}  # fmt: skip
             schemas = {}
             for channel in channels.values():
+                if channel.topic not in CHANNELS:
+                    continue
                 schema = summary.schemas[channel.schema_id]
                 assert channel.message_encoding == "json"
                 assert schema.encoding == "jsonschema"
@@ -49,6 +54,8 @@ def test_every_trial_log_reads_back_with_all_channels(tmp_path):
             last: dict[str, dict] = {}
             for _, channel, message in reader.iter_messages(log_time_order=False):
                 assert message.publish_time == message.log_time
+                if channel.topic not in CHANNELS:
+                    continue
                 times.setdefault(channel.topic, []).append(message.log_time)
                 decoded = json.loads(message.data)
                 if len(times[channel.topic]) in (1, n):

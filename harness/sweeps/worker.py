@@ -95,12 +95,19 @@ _TRIALS: dict[str, Any] = {}
 _LOCK = threading.Lock()
 
 
-def _trial(controller: str) -> Any:
+def _trial(controller: str, poses: bool = False) -> Any:
     from harness.trial import Trial
 
-    trial = _TRIALS.get(controller)
+    # A logged trial records the body poses too (the 3-D scene of its MCAP log).
+    key = f"{controller}\0poses" if poses else controller
+    trial = _TRIALS.get(key)
     if trial is None:
-        trial = _TRIALS[controller] = Trial(controller)
+        if poses:
+            from harness.poses import PoseTrial
+
+            trial = _TRIALS[key] = PoseTrial(controller)
+        else:
+            trial = _TRIALS[key] = Trial(controller)
     return trial
 
 
@@ -179,10 +186,12 @@ def _run_locked(spec: TrialSpec, options: WorkOptions) -> Outcome:
         row = error_row(spec, "error", f"{type(exc).__name__}: {exc}", time.perf_counter() - start)
         return Outcome(spec, row, pid=os.getpid())
     try:
-        result = _trial(spec.controller).run(scenario, spec.seed, timeseries=True)
+        poses = options.log_trials != "none"
+        result = _trial(spec.controller, poses).run(scenario, spec.seed, timeseries=True)
     except Exception as exc:  # recorded, and the sweep goes on
         # A loop that raised may be half-way through a step: build a fresh one next time.
-        broken = _TRIALS.pop(spec.controller, None)
+        key = f"{spec.controller}\0poses" if options.log_trials != "none" else spec.controller
+        broken = _TRIALS.pop(key, None)
         if broken is not None:
             with contextlib.suppress(Exception):
                 broken.close()
