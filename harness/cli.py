@@ -77,8 +77,15 @@ def _float(text: str, name: str) -> float:
     default=Path("results/evaluate"),
     show_default=True,
     type=click.Path(path_type=Path),
-    help="Folder for summary.csv and timeseries.csv.",
+    help="Folder for summary.csv, timeseries.csv and trial.png.",
 )
+@click.option(
+    "--log",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="Also write the trial's MCAP log, with the 3-D scene for Foxglove (FILE.mcap).",
+)
+@click.option("--no-plot", is_flag=True, help="Do not draw trial.png.")
 def evaluate(
     controller: str,
     fx: str,
@@ -89,8 +96,11 @@ def evaluate(
     duration: str | None,
     seed: int,
     out: Path,
+    log: Path | None,
+    no_plot: bool,
 ) -> None:
-    """Run one trial and write summary.csv (one row) and timeseries.csv (every output)."""
+    """Run one trial and write summary.csv (one row), timeseries.csv (every output) and
+    trial.png; with --log, the MCAP log too (and the body poses in timeseries.csv)."""
     import pandas as pd
 
     from harness.io import write_csv_atomic
@@ -108,10 +118,22 @@ def evaluate(
     check_seed(seed)
     if out.exists() and not out.is_dir():
         raise HarnessError(f"--out {str(out)!r} exists and is not a folder")
-    result = run_trial(controller, scenario, seed=seed)
+    if log is not None:
+        _check_log_path(log)
+        from harness.poses import run_pose_trial
+
+        result = run_pose_trial(controller, scenario, seed=seed)
+    else:
+        result = run_trial(controller, scenario, seed=seed)
     out.mkdir(parents=True, exist_ok=True)
     write_csv_atomic(result.timeseries, out / "timeseries.csv")
     write_csv_atomic(pd.DataFrame([result.summary]), out / "summary.csv")
+    if not no_plot:
+        from harness.trial_plot import plot_trial
+
+        plot_trial(result.timeseries, out / "trial.png", result.summary)
+    if log is not None:
+        _write_log(log, result, controller, scenario, seed)
     s = result.summary
     verdict = "stood" if s["success"] else f"fell at {s['fall_time_s']:.2f} s ({s['fall_cause']})"
     click.echo(
@@ -122,6 +144,55 @@ def evaluate(
     if s["status"] != "ok":
         click.echo(f"harness: {s['status']}: {s['message']}", err=True)
         sys.exit(1)
+
+
+def _check_log_path(log: Path) -> None:
+    if log.suffix.lower() != ".mcap":
+        raise HarnessError(f"--log {str(log)!r} must end in .mcap")
+    if log.is_dir():
+        raise HarnessError(f"--log {str(log)!r} is a folder")
+
+
+def _write_log(log: Path, result, controller: str, scenario, seed: int) -> None:
+    from harness.io import write_bytes_atomic
+    from harness.mcap_log import trial_mcap_bytes
+
+    name = Path(controller).stem if controller.lower().endswith(".fmu") else controller
+    trial_id = (
+        f"{name}_fx{scenario.fx:g}_fy{scenario.fy:g}_mx{scenario.mx:g}_my{scenario.my:g}_s{seed}"
+    )
+    write_bytes_atomic(trial_mcap_bytes(result.timeseries, result.summary, trial_id), log)
+
+
+@cli.command()
+@click.argument("folder", type=click.Path(path_type=Path))
+@click.option(
+    "--out",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="PNG file (default FOLDER/trial.png).",
+)
+def plot(folder: Path, out: Path | None) -> None:
+    """Draw trial.png of a finished `harness evaluate` FOLDER from its timeseries.csv."""
+    from harness.trial_plot import plot_folder
+
+    click.echo(f"{plot_folder(folder, out)}: trial plot")
+
+
+@cli.command()
+@click.argument("log", type=click.Path(path_type=Path))
+@click.option("--out", required=True, type=click.Path(path_type=Path), help="FILE.gif or FILE.mp4.")
+@click.option("--fps", default=10.0, show_default=True, type=float, help="Frames per second.")
+@click.option(
+    "--speed", default=1.0, show_default=True, type=float, help="Trial seconds per second shown."
+)
+@click.option("--size", default=400, show_default=True, type=int, help="Image width (pixels).")
+def replay(log: Path, out: Path, fps: float, speed: float, size: int) -> None:
+    """Render the 3-D replay of a trial LOG (.mcap with the scene) with matplotlib."""
+    from harness.replay import render
+
+    path, frames = render(log, out, fps=fps, speed=speed, size_px=size)
+    click.echo(f"{path}: {frames} frames at {fps:g} fps")
 
 
 @cli.command("export-fmu")
