@@ -231,7 +231,7 @@ class Renderer:
         ax.set_xlim(*LIMITS_M[0])
         ax.set_ylim(*LIMITS_M[1])
         ax.set_zlim(*LIMITS_M[2])
-        ax.set_box_aspect([hi - lo for lo, hi in LIMITS_M], zoom=1.35)
+        ax.set_box_aspect([hi - lo for lo, hi in LIMITS_M], zoom=1.15)
         ax.view_init(elev=14, azim=-60)
         ax.set_axis_off()
         self.ax = ax
@@ -299,7 +299,8 @@ class Renderer:
             # R = Rx(roll)·Ry(pitch) (the plant's composition): pitch from R[0, 2]
             pitch = math.degrees(math.asin(max(-1.0, min(1.0, R[0, 2]))))
             roll = math.degrees(math.atan2(-R[1, 2], R[2, 2]))
-            label += f"\nroll {roll:6.1f}°  pitch {pitch:6.1f}°"
+            # + 0.0: no "-0.0" for a level platform
+            label += f"\nroll {round(roll, 1) + 0.0:6.1f}°  pitch {round(pitch, 1) + 0.0:6.1f}°"
         self.text.set_text(label)
         self.canvas.draw()
         return np.asarray(self.canvas.buffer_rgba())[:, :, :3].copy()
@@ -327,7 +328,7 @@ def _save_gif(frames: list[np.ndarray], fps: float, path: Path) -> None:
 
     images = [Image.fromarray(f) for f in frames]
     # One adaptive palette from the first frame for all: no flicker, smaller file.
-    palette = images[0].quantize(colors=64, method=Image.Quantize.MEDIANCUT)
+    palette = images[0].quantize(colors=32, method=Image.Quantize.MEDIANCUT)
     quantized = [im.quantize(palette=palette, dither=Image.Dither.NONE) for im in images]
     buffer = io.BytesIO()
     quantized[0].save(

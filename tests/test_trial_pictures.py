@@ -168,3 +168,17 @@ def test_plot_and_evaluate_log_bad_input_is_one_line_and_writes_nothing(fallen, 
         "--log", "must end in .mcap",
     )  # fmt: skip
     assert not run.exists()
+
+
+def test_replay_mp4_needs_ffmpeg_or_writes_a_video(fallen, tmp_path):
+    from matplotlib.animation import FFMpegWriter
+
+    root, _ = fallen
+    mp4 = tmp_path / "trial.mp4"
+    result = run_harness("replay", str(root / "trial.mcap"), "--out", str(mp4), "--fps", "2")
+    if FFMpegWriter.isAvailable():
+        assert result.returncode == 0, result.stderr
+        assert mp4.stat().st_size > 1000
+    else:
+        assert_one_line_error(result, "needs ffmpeg on the PATH")
+        assert not mp4.exists()
