@@ -89,11 +89,11 @@ def equivalent_box(mass: float, inertia: np.ndarray) -> np.ndarray:
 def robot_shapes(geometry: PlantGeometry | None = None) -> dict[str, list[Box | Ball]]:
     """The drawn shapes of every frame, in that frame's coordinates (m).
 
-    Each leg link is the uniform box with its URDF mass and inertia (the off-diagonal terms
-    are under 3 % of the diagonal ones), centred at its COM; the foot's box is moved up to
-    stand on the sole plane. The torso body holds the lumped upper body: a bar between the
-    hip joints, and above it a box centred on the point mass. The platform is a slab under
-    its top surface."""
+    Each leg link is the uniform box with its URDF mass and the diagonal of its inertia in
+    link axes (the off-diagonal terms are left out: a picture, not the dynamics), centred at
+    its COM; the foot's box is moved up to stand on the sole plane. The torso body holds the
+    lumped upper body: a bar between the hip joints, and above it a box centred on the point
+    mass. The platform is a slab under its top surface."""
     geo = geometry or standing_geometry()
     shapes: dict[str, list[Box | Ball]] = {
         PLATFORM_FRAME: [Box((0.0, 0.0, -PLATFORM_SIZE_M[2] / 2), PLATFORM_SIZE_M, PLATFORM_COLOUR)]
