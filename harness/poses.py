@@ -103,7 +103,8 @@ class PoseRecorder:
 
         mbs = handles.mbs
         ref = np.asarray(mbs.systemData.GetODE2Coordinates(exu.ConfigurationType.Reference))
-        q = np.asarray(self.coordinates, dtype=float).reshape(len(self.coordinates), -1) + ref
+        q = np.asarray(self.coordinates, dtype=float).reshape(len(self.coordinates), len(ref))
+        q = q + ref
         nodes = {PLATFORM_FRAME: handles.platform_node, **handles.body_nodes}
         # The platform frame sits at -pivot in the platform body (its node is at the pivot).
         top = -np.asarray(handles.settings.pivot, dtype=float)
