@@ -128,7 +128,7 @@ def evaluate(
     out.mkdir(parents=True, exist_ok=True)
     write_csv_atomic(result.timeseries, out / "timeseries.csv")
     write_csv_atomic(pd.DataFrame([result.summary]), out / "summary.csv")
-    if not no_plot:
+    if not no_plot and len(result.timeseries):  # a run that failed to start has no rows
         from harness.trial_plot import plot_trial
 
         plot_trial(result.timeseries, out / "trial.png", result.summary)
