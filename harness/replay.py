@@ -36,6 +36,7 @@ class Shape:
     centre: np.ndarray
     size: np.ndarray
     colour: tuple[float, float, float, float]
+    rotation: np.ndarray = field(default_factory=lambda: np.eye(3))  # in its frame
 
 
 @dataclass
@@ -127,14 +128,15 @@ def _shapes(update: Any) -> dict[str, list[Shape]]:
     out: dict[str, list[Shape]] = {}
     for entity in update.entities:
         items = out.setdefault(entity.frame_id, [])
-        for cube in entity.cubes:
-            items.append(
-                Shape("cube", _vec(cube.pose.position), _vec(cube.size), _rgba(cube.color))
-            )
-        for ball in entity.spheres:
-            items.append(
-                Shape("sphere", _vec(ball.pose.position), _vec(ball.size), _rgba(ball.color))
-            )
+        for kind, primitives in (("cube", entity.cubes), ("sphere", entity.spheres)):
+            for prim in primitives:
+                o = prim.pose.orientation
+                # an unset orientation reads (0, 0, 0, 0): the identity
+                q = np.array([o.w, o.x, o.y, o.z]) if (o.w, o.x, o.y, o.z) != (0, 0, 0, 0) else None
+                R = quaternion_matrix(q / np.linalg.norm(q)) if q is not None else np.eye(3)
+                items.append(
+                    Shape(kind, _vec(prim.pose.position), _vec(prim.size), _rgba(prim.color), R)
+                )
     return out
 
 
@@ -170,10 +172,11 @@ _SPHERE = _sphere_faces()
 
 
 def _local_faces(shape: Shape) -> list[np.ndarray]:
+    R = shape.rotation
     if shape.kind == "cube":
-        corners = shape.centre + _CUBE * shape.size
+        corners = shape.centre + (_CUBE * shape.size) @ R.T
         return [corners[list(face)] for face in _CUBE_FACES]
-    return [shape.centre + quad * shape.size for quad in _SPHERE]
+    return [shape.centre + (quad * shape.size) @ R.T for quad in _SPHERE]
 
 
 def _to_world(pose: np.ndarray, points: np.ndarray) -> np.ndarray:
