@@ -155,7 +155,7 @@ def run_case(controller: str, scenario: Scenario, seed: int) -> tuple[dict, pd.D
 
 
 def _read(path: Path) -> pd.DataFrame:
-    return pd.read_csv(path, float_precision="round_trip", keep_default_na=False, na_values=[""])
+    return pd.read_csv(path, keep_default_na=False, na_values=[""])
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
