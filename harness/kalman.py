@@ -95,8 +95,41 @@ class KalmanTuning:
             object.__setattr__(self, f.name, float(value))
 
 
+class _Workspace:
+    """Preallocated operands of one filterpy predict/update for a measurement of ``m`` rows."""
+
+    def __init__(self, H: np.ndarray, R: np.ndarray) -> None:
+        m, n = H.shape
+        self.H = H
+        self.HT = H.T  # a view, as filterpy's ``H.T``
+        self.R = R
+        self.Hx = np.zeros((m, 1))
+        self.y = np.zeros((m, 1))
+        self.PHT = np.zeros((n, m))
+        self.S = np.zeros((m, m))
+        self.SI = np.zeros((m, m))
+        self.K = np.zeros((n, m))
+        self.KT = self.K.T
+        self.Ky = np.zeros((n, 1))
+        self.KH = np.zeros((n, n))
+        self.I_KH = np.zeros((n, n))
+        self.I_KHT = self.I_KH.T
+        self.KR = np.zeros((n, m))
+
+
 class StateFilter:
-    """The filter of S over filterpy's ``KalmanFilter``; :meth:`step` once per control step."""
+    """The filter of S over filterpy's ``KalmanFilter``; :meth:`step` once per control step.
+
+    The filterpy object holds the model (F and Q from ``Q_discrete_white_noise``, H, R) and
+    the estimate (``kf.x``, ``kf.P``). Each step runs filterpy's own predict and update
+    equations (``KalmanFilter.predict``, ``KalmanFilter.update``: the same products, in the
+    same order, through the same NumPy and LAPACK calls), but into arrays allocated once,
+    without filterpy's per-call copies of the prior, the posterior and the measurement
+    (``x_prior``, ``P_post``, ``deepcopy(z)``, ...), which nothing here reads. The estimate
+    is therefore the one ``kf.predict(); kf.update(z, R, H)`` gives, bit for bit
+    (``tests/test_kalman_inplace.py``); at this size the copies and the checks around the
+    products cost more than the products.
+    """
 
     def __init__(self, tuning: KalmanTuning, angle_var: float, rate_var: float) -> None:
         self.tuning = tuning
@@ -124,6 +157,19 @@ class StateFilter:
         self._h = math.nan
         self.started = False
         self._cop_fresh = True
+        # The estimate lives in these two arrays for the filter's lifetime (kf.x, kf.P).
+        self._x = np.zeros((8, 1))
+        self._P = np.zeros((8, 8))
+        self._x_new = np.zeros((8, 1))
+        self._FP = np.zeros((8, 8))
+        self._FPF = np.zeros((8, 8))
+        self._A = np.zeros((8, 8))
+        self._B = np.zeros((8, 8))
+        self._C = np.zeros((8, 8))
+        self._I = np.eye(8)
+        self._full = _Workspace(H, kf.R)
+        self._ankles = _Workspace(self._H_ankles, self._R_ankles)
+        self._alpha_sq = float(kf._alpha_sq)
 
     def _set_step(self, h: float) -> None:
         """F and Q for step h, rebuilt only when h changes."""
@@ -138,6 +184,7 @@ class StateFilter:
             Q[k : k + 2, k : k + 2] = q
         kf.F = F
         kf.Q = Q
+        self._F, self._FT, self._Q = F, F.T, Q
         self._h = h
 
     def reset(self) -> None:
@@ -157,17 +204,52 @@ class StateFilter:
 
     def _start(self, z: Sequence[float], cop_valid: bool, R_cop: np.ndarray) -> None:
         kf = self.kf
-        kf.x = np.zeros((8, 1))
-        P = np.zeros((8, 8))
+        x, P = self._x, self._P
+        x.fill(0.0)
+        P.fill(0.0)
         ra = self._R_ankles
         for k, (col, var) in enumerate(zip((4, 5, 6, 7), np.diag(ra), strict=True)):
-            kf.x[col, 0] = z[2 + k]
+            x[col, 0] = z[2 + k]
             P[col, col] = var
+        kf.x = x
         kf.P = P
         self.started = True
         self._cop_fresh = True
         if cop_valid:
             self._start_cop(z, R_cop)
+
+    def _predict(self) -> None:
+        """``KalmanFilter.predict()``: x = F x; P = alpha^2 F P F' + Q (in place)."""
+        x, P, F = self._x, self._P, self._F
+        dot = np.dot
+        dot(F, x, out=self._x_new)
+        x[...] = self._x_new
+        dot(F, P, out=self._FP)
+        dot(self._FP, self._FT, out=self._FPF)
+        np.multiply(self._alpha_sq, self._FPF, out=self._FPF)
+        np.add(self._FPF, self._Q, out=P)
+
+    def _update(self, z: np.ndarray, w: _Workspace) -> None:
+        """``KalmanFilter.update(z, R=w.R, H=w.H)``, in place."""
+        x, P = self._x, self._P
+        dot = np.dot
+        H, R = w.H, w.R
+        dot(H, x, out=w.Hx)
+        np.subtract(z, w.Hx, out=w.y)  # y = z - H x
+        dot(P, w.HT, out=w.PHT)  # PHT = P H'
+        dot(H, w.PHT, out=w.S)  # S = H PHT + R
+        np.add(w.S, R, out=w.S)
+        w.SI[...] = _inv(w.S)  # SI = inv(S), filterpy's default ``inv``
+        dot(w.PHT, w.SI, out=w.K)  # K = PHT SI
+        dot(w.K, w.y, out=w.Ky)  # x = x + K y
+        np.add(x, w.Ky, out=x)
+        dot(w.K, H, out=w.KH)  # I_KH = I - K H
+        np.subtract(self._I, w.KH, out=w.I_KH)
+        dot(w.I_KH, P, out=self._A)  # P = (I_KH P) I_KH' + (K R) K'
+        dot(self._A, w.I_KHT, out=self._B)
+        dot(w.K, R, out=w.KR)
+        dot(w.KR, w.KT, out=self._C)
+        np.add(self._B, self._C, out=P)
 
     def step(self, h: float, z: Sequence[float], cop_valid: bool, R_cop: np.ndarray) -> list[float]:
         """Filter one measurement ``z`` (6 values, S order) taken ``h`` after the previous one.
@@ -178,25 +260,42 @@ class StateFilter:
         if not self.started:
             self._start(z, cop_valid, R_cop)
             return self.estimate()
-        kf = self.kf
         if h != self._h:
             self._set_step(h)
-        kf.predict()
+        self._predict()
         zc = self._z
         zc[:, 0] = z
         if cop_valid and not self._cop_fresh:
             self._R_cop_block[...] = R_cop
-            kf.update(zc, H=self._H)  # H given: filterpy then skips reshaping z
+            self._update(zc, self._full)
         else:
             if cop_valid:
                 # first valid CoP after a gap (or at the start): restart the CoP block there
                 self._start_cop(z, R_cop)
             else:
                 self._cop_fresh = True
-            kf.update(self._z_ankles, R=self._R_ankles, H=self._H_ankles)
+            self._update(self._z_ankles, self._ankles)
         return self.estimate()
 
     def estimate(self) -> list[float]:
         """The current estimate of S: [cop_x, cop_y, q_ap, qd_ap, q_ar, qd_ar]."""
-        x = self.kf.x[:, 0].tolist()
+        x = self._x[:, 0].tolist()
         return [x[0], x[2], x[4], x[5], x[6], x[7]]
+
+
+def _inv(S: np.ndarray) -> np.ndarray:
+    """``numpy.linalg.inv`` (filterpy's ``KalmanFilter.inv``) without its per-call checks.
+
+    The gufunc behind ``numpy.linalg.inv`` where this NumPy has it (the same LAPACK call, so
+    the same result); S is symmetric positive definite here (R has a floor), so the
+    singular-matrix error the wrapper would raise cannot happen.
+    """
+    return _INV(S, signature="d->d") if _INV is not None else np.linalg.inv(S)
+
+
+try:  # pragma: no branch - present in every NumPy this project supports
+    from numpy.linalg import _umath_linalg
+
+    _INV = _umath_linalg.inv
+except (ImportError, AttributeError):  # pragma: no cover
+    _INV = None
