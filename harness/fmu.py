@@ -29,7 +29,6 @@ import logging
 import os
 import shutil
 import stat
-import sys
 import tempfile
 import weakref
 import zipfile
@@ -51,6 +50,8 @@ from fmpy.fmi2 import (
 )
 from fmpy.logging import addLoggerProxy
 
+from harness.cache import CACHE_ENV as CACHE_ENV  # re-exported: tests and users import it here
+from harness.cache import cache_dir
 from harness.component import (
     Causality,
     Component,
@@ -66,7 +67,6 @@ from harness.spec import check_ports
 
 log = logging.getLogger(__name__)
 
-CACHE_ENV = "NAO_HARNESS_CACHE"
 """Environment variable naming the harness's cache folder (FMUs are extracted under ``fmus/``)."""
 
 _STATUS_LABEL = ("ok", "warning", "discard", "error", "fatal", "pending")
@@ -117,20 +117,6 @@ def _one_line(text: str) -> str:
 
 
 # ---- extraction ---------------------------------------------------------------------------
-
-
-def cache_dir() -> Path:
-    """The harness's cache folder: ``$NAO_HARNESS_CACHE``, else the user cache directory."""
-    env = os.environ.get(CACHE_ENV)
-    if env:
-        return Path(env).expanduser()
-    if sys.platform.startswith("win"):
-        base = Path(os.environ.get("LOCALAPPDATA") or Path.home() / "AppData" / "Local")
-    elif sys.platform == "darwin":
-        base = Path.home() / "Library" / "Caches"
-    else:
-        base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    return base / "nao-harness"
 
 
 def check_members(path: Path, zf: zipfile.ZipFile) -> None:

@@ -52,10 +52,15 @@ from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
-from filterpy.common import Q_discrete_white_noise
-from filterpy.kalman import KalmanFilter
 
 from harness.errors import HarnessError
+from harness.lazy import deferred_imports
+
+# filterpy's package imports all of SciPy's heavy parts; KalmanFilter needs none of them.
+with deferred_imports(
+    "filterpy.stats", "scipy.linalg", "scipy.sparse", "scipy.sparse.linalg", "scipy.ndimage"
+):
+    from filterpy.kalman import KalmanFilter
 
 # Floors of the measurement variances (m^2, rad^2, (rad/s)^2): far below any real noise.
 COP_VAR_FLOOR = 1e-12
@@ -120,7 +125,7 @@ class _Workspace:
 class StateFilter:
     """The filter of S over filterpy's ``KalmanFilter``; :meth:`step` once per control step.
 
-    The filterpy object holds the model (F and Q from ``Q_discrete_white_noise``, H, R) and
+    The filterpy object holds the model (F, Q as ``Q_discrete_white_noise`` gives it, H, R) and
     the estimate (``kf.x``, ``kf.P``). Each step runs filterpy's own predict and update
     equations (``KalmanFilter.predict``, ``KalmanFilter.update``: the same products, in the
     same order, through the same NumPy and LAPACK calls), but into arrays allocated once,
@@ -177,8 +182,8 @@ class StateFilter:
         F = np.eye(8)
         for k in (0, 2, 4, 6):
             F[k, k + 1] = h
-        q_cop = Q_discrete_white_noise(2, dt=h, var=self.tuning.cop_accel_sigma**2)
-        q_ank = Q_discrete_white_noise(2, dt=h, var=self.tuning.ankle_accel_sigma**2)
+        q_cop = white_noise_q(h, self.tuning.cop_accel_sigma**2)
+        q_ank = white_noise_q(h, self.tuning.ankle_accel_sigma**2)
         Q = np.zeros((8, 8))
         for k, q in ((0, q_cop), (2, q_cop), (4, q_ank), (6, q_ank)):
             Q[k : k + 2, k : k + 2] = q
@@ -281,6 +286,16 @@ class StateFilter:
         """The current estimate of S: [cop_x, cop_y, q_ap, qd_ap, q_ar, qd_ar]."""
         x = self._x[:, 0].tolist()
         return [x[0], x[2], x[4], x[5], x[6], x[7]]
+
+
+def white_noise_q(dt: float, var: float) -> np.ndarray:
+    """filterpy's ``Q_discrete_white_noise(2, dt, var)``, the same arithmetic, without SciPy.
+
+    filterpy builds the 2x2 matrix and passes it through ``scipy.linalg.block_diag`` (a copy
+    for one block), whose import cost more than a second of start-up for one copy
+    (``tests/test_kalman_inplace.py`` checks the two agree bit for bit).
+    """
+    return np.array([[0.25 * dt**4, 0.5 * dt**3], [0.5 * dt**3, dt**2]], dtype=float) * var
 
 
 def _inv(S: np.ndarray) -> np.ndarray:
