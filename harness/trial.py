@@ -15,7 +15,12 @@ plant's joint-target inputs)::
 
 from __future__ import annotations
 
+import contextlib
+import hashlib
+import json
 import math
+import os
+import tempfile
 import time
 from dataclasses import dataclass
 from functools import cache
@@ -25,6 +30,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from harness.cache import cache_dir
 from harness.component import Component, Status
 from harness.errors import HarnessError
 from harness.master import Master, RunResult
@@ -36,6 +42,17 @@ CONTROL_STEP = 0.01  # s, the NAO control cycle and the default communication st
 FALL_CAUSES = {0: "", 1: "left foot tipped", 2: "right foot tipped", 3: "trunk over", 4: "solver"}
 STATE_PORTS = ("cop_x", "cop_y", "q_ap", "qd_ap", "q_ar", "qd_ar")
 ANKLES = ("LAnklePitch", "LAnkleRoll", "RAnklePitch", "RAnkleRoll")
+# The variables the summary row is computed from (the whole time series holds them too).
+SUMMARY_VARIABLES = (
+    "plant.cop_x",
+    "plant.cop_y",
+    "plant.fallen",
+    "plant.fall_cause",
+    "sensors.cop_x_raw",
+    "sensors.cop_y_raw",
+    "sensors.cop_x",
+    "sensors.cop_y",
+)
 
 
 @dataclass
@@ -71,8 +88,63 @@ def desired_cop(step: float = CONTROL_STEP) -> tuple[float, float]:
     """CoP of the standing robot on the level platform, undisturbed (as in the paper).
 
     Measured on the plant itself: one second of standing still with every joint held, the
-    true CoP at the end.
+    true CoP at the end. The run costs a model build and a second of simulation at every
+    start of a process, so its result is kept in the harness's cache folder, keyed by the
+    step, the Exudyn and NumPy versions and the bytes of every file the plant is made of
+    (:func:`standing_reference_key`): any change to the model runs it again.
     """
+    key = standing_reference_key(step)
+    path = cache_dir() / "standing" / f"{key}.json"
+    try:
+        data = json.loads(path.read_text())
+        return float(data["cop_x"]), float(data["cop_y"])
+    except (OSError, ValueError, KeyError, TypeError):
+        pass
+    cop = _standing_reference(step)
+    with contextlib.suppress(OSError):  # a cache that cannot be written only costs time
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".standing-", suffix=".json")
+        with os.fdopen(fd, "w") as f:
+            json.dump({"step": step, "cop_x": cop[0], "cop_y": cop[1]}, f)
+        os.replace(tmp, path)
+    return cop
+
+
+# What the standing reference depends on: the plant, its platform, the master, the specs.
+_REFERENCE_SOURCES = (
+    "harness/plant*.py",
+    "harness/platform*.py",
+    "harness/nao.py",
+    "harness/urdf.py",
+    "harness/exudyn_loader.py",
+    "harness/master.py",
+    "harness/component.py",
+    "harness/spec.py",
+    "harness/data/*",
+    "fmu_specs/plant.xml",
+    "fmu_specs/platform.xml",
+)
+
+
+def standing_reference_key(step: float) -> str:
+    """The cache key of the standing reference: a hash of everything its result depends on."""
+    import exudyn
+
+    from harness.spec import SPEC_DIR
+
+    roots = {"harness": Path(__file__).resolve().parent, "fmu_specs": SPEC_DIR}
+    digest = hashlib.sha256()
+    digest.update(f"{step!r} {exudyn.__version__} {np.__version__}".encode())
+    for pattern in _REFERENCE_SOURCES:
+        top, _, rest = pattern.partition("/")
+        for file in sorted(roots[top].glob(rest)):
+            if file.is_file():
+                digest.update(file.name.encode())
+                digest.update(file.read_bytes())
+    return digest.hexdigest()[:32]
+
+
+def _standing_reference(step: float) -> tuple[float, float]:
     from harness.plant import PlantComponent
     from harness.platform import PlatformComponent
 
@@ -133,7 +205,8 @@ class Trial:
 
     def run(self, scenario: Scenario, seed: int = 0, timeseries: bool = True) -> TrialResult:
         m, duration = self.build(scenario, seed)
-        observed = _observed_variables(m)
+        # Without a time series only what the summary needs is recorded.
+        observed = _observed_variables(m) if timeseries else list(SUMMARY_VARIABLES)
         observer = m.observe(observed)
         wall = time.perf_counter()
         try:

@@ -46,3 +46,35 @@ def test_in_place_step_equals_filterpy_predict_update_bit_for_bit():
         x = ref.kf.x[:, 0]
         assert est == [x[0], x[2], x[4], x[5], x[6], x[7]], k
         assert np.array_equal(fast.kf.P, ref.kf.P), k
+
+
+def test_white_noise_q_is_filterpys_bit_for_bit():
+    from filterpy.common import Q_discrete_white_noise
+
+    from harness.kalman import white_noise_q
+
+    for dt in (0.01, 0.02, 0.0025, 0.1, 1 / 3):
+        for var in (0.09, 100.0, 1e-6, 2.0 / 7.0):
+            assert np.array_equal(white_noise_q(dt, var), Q_discrete_white_noise(2, dt, var))
+
+
+def test_filterpy_is_imported_without_scipy_stats():
+    """The heavy SciPy parts filterpy imports are deferred; filterpy works afterwards."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "import harness.sensors\n"
+        "heavy = [m for m in ('scipy.stats', 'scipy.sparse', 'scipy.ndimage', 'scipy.linalg')"
+        " if m in sys.modules]\n"
+        "assert not heavy, heavy\n"
+        "import filterpy.stats, scipy.stats\n"
+        "assert abs(filterpy.stats.norm.pdf(0.0) - 0.3989422804014327) < 1e-15\n"
+        "from filterpy.kalman import KalmanFilter\n"
+        "kf = KalmanFilter(2, 1); kf.update([1.0]); assert kf.log_likelihood < 0\n"
+        "import filterpy.common as c\n"
+        "assert c.block_diag([[1.0]], [[2.0]]).shape == (2, 2)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr

@@ -213,3 +213,28 @@ if __name__ == "__main__":
         _write()
     else:
         print(__doc__)
+
+
+@pytest.mark.parametrize("name", ["hold_fall_20deg", "law_fast_8deg"])
+def test_summary_without_the_timeseries_is_the_same(name):
+    """Without a time series only the summary's variables are recorded; same summary."""
+    from harness.trial import Trial
+
+    _, controller, scenario, seed = next(c for c in CASES if c[0] == name)
+    trial = Trial("hold")
+    if controller == "law":
+        trial.controller = CopAnkleLaw()
+    try:
+        full = trial.run(scenario, seed, timeseries=True)
+        lean = trial.run(scenario, seed, timeseries=False)
+    finally:
+        trial.close()
+    assert lean.timeseries is None
+    a = {k: v for k, v in full.summary.items() if k != "wall_time_s"}
+    b = {k: v for k, v in lean.summary.items() if k != "wall_time_s"}
+    assert a.keys() == b.keys()
+    for key in a:
+        same = a[key] == b[key] or (
+            isinstance(a[key], float) and math.isnan(a[key]) and math.isnan(b[key])
+        )
+        assert same, key

@@ -179,7 +179,9 @@ def _run_locked(spec: TrialSpec, options: WorkOptions) -> Outcome:
         row = error_row(spec, "error", f"{type(exc).__name__}: {exc}", time.perf_counter() - start)
         return Outcome(spec, row, pid=os.getpid())
     try:
-        result = _trial(spec.controller).run(scenario, spec.seed, timeseries=True)
+        # The time series only where something is made of it (CoP samples, MCAP logs).
+        keep = options.cop_samples > 0 or options.log_trials != "none"
+        result = _trial(spec.controller).run(scenario, spec.seed, timeseries=keep)
     except Exception as exc:  # recorded, and the sweep goes on
         # A loop that raised may be half-way through a step: build a fresh one next time.
         broken = _TRIALS.pop(spec.controller, None)
