@@ -146,6 +146,7 @@ class NoiseModel:
         self.bias[:] = self.rng.standard_normal(N_FSR)
         self.bias *= self.noise.fsr_bias_sigma
         self.bias += self.noise.fsr_bias
+        self._has_bias = bool(np.any(self.bias != 0.0))
 
     def measure(
         self, fsr: np.ndarray, encoders: np.ndarray, fsr_out: np.ndarray, enc_out: np.ndarray
@@ -157,13 +158,17 @@ class NoiseModel:
         rng.random(out=self._uniforms)
         self._normals *= self._scale
         # FSR: F (1 + sm e) + sa a + b, then clip and drop; all in place (no allocation).
+        # (Adding a zero bias and dropping with probability 0 change nothing and are skipped;
+        # the uniforms are drawn all the same, so that the stream does not depend on it.)
         np.multiply(self._e_mult, fsr, out=fsr_out)
         fsr_out += fsr
         fsr_out += self._e_add
-        fsr_out += self.bias
+        if self._has_bias:
+            fsr_out += self.bias
         np.maximum(fsr_out, 0.0, out=fsr_out)
-        np.less(self._uniforms, noise.fsr_dropout, out=self._dropped)
-        np.copyto(fsr_out, 0.0, where=self._dropped)
+        if noise.fsr_dropout > 0.0:
+            np.less(self._uniforms, noise.fsr_dropout, out=self._dropped)
+            np.copyto(fsr_out, 0.0, where=self._dropped)
         np.add(self._e_enc, encoders, out=enc_out)
 
     def reading_variance(self, readings: np.ndarray, out: np.ndarray) -> np.ndarray:
@@ -178,3 +183,11 @@ class NoiseModel:
         out *= noise.fsr_sigma_mult**2 + noise.fsr_dropout
         out += noise.fsr_sigma_add**2
         return out
+
+    def reading_variances(self, readings: list[float]) -> list[float]:
+        """:meth:`reading_variance` of a list of readings, as a list (the same arithmetic:
+        eight Python multiplications cost less than three NumPy calls and a conversion)."""
+        noise = self.noise
+        c = noise.fsr_sigma_mult**2 + noise.fsr_dropout
+        a = noise.fsr_sigma_add**2
+        return [m * m * c + a for m in readings]

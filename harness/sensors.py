@@ -136,6 +136,10 @@ class SensorsComponent(Component):
         self._fsr_out_vrs = tuple(vr[n] for n in FSR_OUTPUTS)
         self._load_vrs = (vr["load_left"], vr["load_right"])
         self._valid_vr = vr["cop_valid"]
+        # the output groups as slices of the value list (the spec lists each group in order)
+        self._fsr_out_slice = _slice(self._fsr_out_vrs)
+        self._raw_slice = _slice(self._raw_vrs)
+        self._filtered_slice = _slice(self._filtered_vrs)
         # Work arrays of the per-step path, allocated once.
         self._fsr_true = np.zeros(N_FSR)
         self._enc_true = np.zeros(N_ENCODER)
@@ -198,7 +202,7 @@ class SensorsComponent(Component):
         cop = self._cop
         valid = cop.compute(m, feet_distance)
         if valid:
-            variances = self._noise.reading_variance(self._fsr_meas, self._fsr_var).tolist()
+            variances = self._noise.reading_variances(m)
             R_cop = cop.covariance(variances, COP_VAR_FLOOR)
         else:
             R_cop = cop.R  # unused: the CoP rows are not updated
@@ -212,17 +216,25 @@ class SensorsComponent(Component):
             0.5 * (e[5] + e[7]),
         ]
         est = self._filter.step(h, raw, valid, R_cop)
-        for vr_, x in zip(self._fsr_out_vrs, m, strict=True):
-            v[vr_] = x
+        v[self._fsr_out_slice] = m
         v[self._load_vrs[0]] = cop.load_left
         v[self._load_vrs[1]] = cop.load_right
         v[self._valid_vr] = valid
         # While the CoP is undefined its raw and filtered outputs keep their last values.
-        first = 0 if valid else 2
-        raw_vrs, filtered_vrs = self._raw_vrs, self._filtered_vrs
-        for k in range(first, 6):
-            v[raw_vrs[k]] = raw[k]
-            v[filtered_vrs[k]] = est[k]
+        if valid:
+            v[self._raw_slice] = raw
+            v[self._filtered_slice] = est
+        else:
+            raw_vrs, filtered_vrs = self._raw_vrs, self._filtered_vrs
+            for k in range(2, 6):
+                v[raw_vrs[k]] = raw[k]
+                v[filtered_vrs[k]] = est[k]
+
+
+def _slice(vrs: tuple[int, ...]) -> slice:
+    if list(vrs) != list(range(vrs[0], vrs[0] + len(vrs))):
+        raise ValueError(f"sensors output group {vrs!r} is not contiguous")
+    return slice(vrs[0], vrs[0] + len(vrs))
 
 
 def _config(cls: type[T], value: T | Mapping[str, float] | None) -> T:
