@@ -227,6 +227,7 @@ class PlantComponent(Component):
         self.loop = SolverLoop(handles.mbs, self._run_settings, self._apply)
         self._constraint_roll, self._constraint_pitch = handles.platform_constraints
         self._servo_items = [handles.servos[j] for j in JOINTS]
+        self._set_refs = [handles.servo_refs[j].SetValue for j in JOINTS]
 
     def _run_settings(self, start_time: float, steps: int, step_size: float):
         assert self.handles is not None
@@ -268,8 +269,8 @@ class PlantComponent(Component):
         self._goal = refs
         self._targets_seen = None
         self._h_seen = None
-        for item, value in zip(self._servo_items, refs, strict=True):
-            self.handles.mbs.SetObjectParameter(item, "offset", value)
+        for set_ref, value in zip(self._set_refs, refs, strict=True):
+            set_ref(value)
         self.values[self.vr["fallen"]] = False
         self.values[self.vr["fall_cause"]] = NO_FALL
         self._write_outputs(self._observe())
@@ -358,9 +359,9 @@ class PlantComponent(Component):
         set_parameter(self._constraint_roll, "offset", roll)
         set_parameter(self._constraint_pitch, "offset", pitch)
         if refs is not self._ref_set:
-            for item, new, old in zip(self._servo_items, refs, self._ref_set, strict=True):
+            for set_ref, new, old in zip(self._set_refs, refs, self._ref_set, strict=True):
                 if new != old:
-                    set_parameter(item, "offset", new)
+                    set_ref(new)
             self._ref_set = refs
 
     def _set_platform_offsets(self, roll: float, pitch: float) -> None:

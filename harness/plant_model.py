@@ -10,8 +10,8 @@ function (an expression tree evaluated in C++):
   the roll and pitch constraints carry an ``offset`` that the stepper sets before every
   solver step (prescribed motion);
 * joints: ``ObjectJointRevoluteZ`` between the bodies, each with an
-  ``ObjectConnectorTorsionalSpringDamper`` (the position servo) whose ``offset`` is the
-  servo reference;
+  ``ObjectConnectorTorsionalSpringDamper`` (the position servo) whose torque law reads the
+  servo reference from a named symbolic Real (``ModelHandles.servo_refs``);
 * feet: per FSR point an ``ObjectContactSphereTriangle`` (small sphere at the FSR point
   against one large triangle in the platform's top surface: unilateral, compliant, no
   friction) and per foot an ``ObjectJointGeneric`` that locks the sole centre's in-plane
@@ -78,6 +78,9 @@ class ModelHandles:
     contacts: dict[str, int]  # FSR -> contact object
     contact_data_nodes: dict[str, int]
     servo_data_nodes: dict[str, int]  # joint -> data node holding its continuous rotation
+    # joint -> the servo's reference angle, a named symbolic Real in its torque law: set with
+    # ``SetValue`` (about 1 µs), where the item's ``offset`` parameter cost 6-13 µs per call
+    servo_refs: dict[str, object] = field(default_factory=dict)
     settings: PlantSettings = field(default_factory=PlantSettings)
     # symbolic user functions must outlive the system (they hold the expression trees)
     keep_alive: list = field(default_factory=list)
@@ -155,6 +158,7 @@ def build_model(geometry: PlantGeometry, settings: PlantSettings) -> ModelHandle
     # ---- joints with position servos ----
     servos: dict[str, int] = {}
     servo_data: dict[str, int] = {}
+    servo_refs: dict[str, object] = {}
     keep_alive: list = []
     for name, j in geometry.joints.items():
         A = _Z_TO_X if abs(j.axis[0]) > 0.5 else _Z_TO_Y
@@ -184,14 +188,16 @@ def build_model(geometry: PlantGeometry, settings: PlantSettings) -> ModelHandle
                 offset=j.angle0,
             )
         )
+        servo_refs[name] = exu.symbolic.Real(f"ref_{name}", j.angle0)
         torque = CreateSymbolicUserFunction(
             mbs,
-            _servo_torque(j.effort, j.lower, j.upper, s.stop_stiffness),
+            _servo_torque(j.effort, j.lower, j.upper, s.stop_stiffness, servo_refs[name]),
             "springTorqueUserFunction",
             itemTypeName="ObjectConnectorTorsionalSpringDamper",
         )
         mbs.SetObjectParameter(servos[name], "springTorqueUserFunction", torque)
         keep_alive.append(torque)
+        keep_alive.append(servo_refs[name])
 
     # ---- foot contacts ----
     size = 1.0  # m, triangle far larger than any foot position on the platform
@@ -256,6 +262,7 @@ def build_model(geometry: PlantGeometry, settings: PlantSettings) -> ModelHandle
         contacts=contacts,
         contact_data_nodes=data_nodes,
         servo_data_nodes=servo_data,
+        servo_refs=servo_refs,
         settings=s,
         keep_alive=keep_alive,
     )
@@ -263,12 +270,14 @@ def build_model(geometry: PlantGeometry, settings: PlantSettings) -> ModelHandle
 
 
 def _servo_torque(
-    effort: float, lower: float, upper: float, stop_stiffness: float
+    effort: float, lower: float, upper: float, stop_stiffness: float, reference: object
 ) -> Callable[..., object]:
     """Servo torque law of one joint, recorded as an Exudyn symbolic user function (evaluated
     in C++, no Python inside Newton).
 
-    ``rotation`` is the joint angle, ``offset`` the servo target, the return value the torque
+    ``rotation`` is the joint angle, ``reference`` (a named symbolic Real that the plant sets
+    before each solver step; the item's ``offset`` argument is not used) the servo target,
+    the return value the torque
     that the joint's spring-damper exerts against ``rotation``: the proportional part is
     limited to the joint's torque limit (the motor's), the damping part is not (a saturated
     damping term leaves a light link undamped between two saturated servos and Newton fails
@@ -277,7 +286,7 @@ def _servo_torque(
     esym = exu.symbolic
 
     def torque(mbs, t, itemNumber, rotation, angularVelocity, stiffness, damping, offset):
-        p = esym.min(esym.max(stiffness * (rotation - offset), -effort), effort)
+        p = esym.min(esym.max(stiffness * (rotation - reference), -effort), effort)
         stop = stop_stiffness * (esym.min(rotation - lower, 0.0) + esym.max(rotation - upper, 0.0))
         return p + damping * angularVelocity + stop
 
