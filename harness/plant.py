@@ -225,9 +225,9 @@ class PlantComponent(Component):
         self._built_settings = settings
         self.reader = StateReader(handles, self.geometry)
         self.loop = SolverLoop(handles.mbs, self._run_settings, self._apply)
-        self._constraint_roll, self._constraint_pitch = handles.platform_constraints
         self._servo_items = [handles.servos[j] for j in JOINTS]
         self._set_refs = [handles.servo_refs[j].SetValue for j in JOINTS]
+        self._set_roll, self._set_pitch = (r.SetValue for r in handles.platform_refs)
 
     def _run_settings(self, start_time: float, steps: int, step_size: float):
         assert self.handles is not None
@@ -354,10 +354,8 @@ class PlantComponent(Component):
             s = self._substep / n
             roll, pitch = _hermite(self._plat_a, self._plat_b, s, n * self.loop.step_size)
             refs = [a + s * (b - a) for a, b in zip(self._ref_a, self._ref_b, strict=True)]
-        mbs = self.handles.mbs
-        set_parameter = mbs.SetObjectParameter
-        set_parameter(self._constraint_roll, "offset", roll)
-        set_parameter(self._constraint_pitch, "offset", pitch)
+        self._set_roll(roll)
+        self._set_pitch(pitch)
         if refs is not self._ref_set:
             for set_ref, new, old in zip(self._set_refs, refs, self._ref_set, strict=True):
                 if new != old:
@@ -365,9 +363,8 @@ class PlantComponent(Component):
             self._ref_set = refs
 
     def _set_platform_offsets(self, roll: float, pitch: float) -> None:
-        mbs = self.handles.mbs
-        mbs.SetObjectParameter(self._constraint_roll, "offset", roll)
-        mbs.SetObjectParameter(self._constraint_pitch, "offset", pitch)
+        self._set_roll(roll)
+        self._set_pitch(pitch)
 
     # ---- outputs ---------------------------------------------------------------------------------
     def _observe(self) -> Observation:

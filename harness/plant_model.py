@@ -7,8 +7,9 @@ the items are built-in C++ items, and the servo torque law is an Exudyn symbolic
 function (an expression tree evaluated in C++):
 
 * platform: a rigid body whose six coordinates are tied to ground by coordinate constraints;
-  the roll and pitch constraints carry an ``offset`` that the stepper sets before every
-  solver step (prescribed motion);
+  the roll and pitch constraints' offsets are named symbolic Reals
+  (``ModelHandles.platform_refs``) that the stepper sets before every solver step
+  (prescribed motion);
 * joints: ``ObjectJointRevoluteZ`` between the bodies, each with an
   ``ObjectConnectorTorsionalSpringDamper`` (the position servo) whose torque law reads the
   servo reference from a named symbolic Real (``ModelHandles.servo_refs``);
@@ -81,6 +82,8 @@ class ModelHandles:
     # joint -> the servo's reference angle, a named symbolic Real in its torque law: set with
     # ``SetValue`` (about 1 µs), where the item's ``offset`` parameter cost 6-13 µs per call
     servo_refs: dict[str, object] = field(default_factory=dict)
+    # roll, pitch: the offsets of the platform constraints, named symbolic Reals likewise
+    platform_refs: tuple[object, ...] = ()
     settings: PlantSettings = field(default_factory=PlantSettings)
     # symbolic user functions must outlive the system (they hold the expression trees)
     keep_alive: list = field(default_factory=list)
@@ -116,12 +119,26 @@ def build_model(geometry: PlantGeometry, settings: PlantSettings) -> ModelHandle
         )
     )
     # coordinate k of the platform node = offset_k (0 but for roll and pitch)
+    keep_alive: list = []
     constraints = []
     for k in range(6):
         mk = mbs.AddMarker(ei.MarkerNodeCoordinate(nodeNumber=platform_node, coordinate=k))
         constraints.append(
             mbs.AddObject(ei.ObjectConnectorCoordinate(markerNumbers=[ground_coord, mk]))
         )
+    # roll and pitch: the offset is a named symbolic Real, set before every solver step
+    platform_refs = []
+    for k, label in ((3, "platform_roll"), (4, "platform_pitch")):
+        ref = exu.symbolic.Real(label, 0.0)
+        offset = CreateSymbolicUserFunction(
+            mbs,
+            _reference_offset(ref),
+            "offsetUserFunction",
+            itemTypeName="ObjectConnectorCoordinate",
+        )
+        mbs.SetObjectParameter(constraints[k], "offsetUserFunction", offset)
+        platform_refs.append(ref)
+        keep_alive.extend((ref, offset))
     top = -pivot  # platform-frame origin in platform body coordinates
     platform_top = mbs.AddMarker(ei.MarkerBodyRigid(bodyNumber=platform, localPosition=top))
 
@@ -159,7 +176,6 @@ def build_model(geometry: PlantGeometry, settings: PlantSettings) -> ModelHandle
     servos: dict[str, int] = {}
     servo_data: dict[str, int] = {}
     servo_refs: dict[str, object] = {}
-    keep_alive: list = []
     for name, j in geometry.joints.items():
         A = _Z_TO_X if abs(j.axis[0]) > 0.5 else _Z_TO_Y
         m0 = mbs.AddMarker(
@@ -263,10 +279,20 @@ def build_model(geometry: PlantGeometry, settings: PlantSettings) -> ModelHandle
         contact_data_nodes=data_nodes,
         servo_data_nodes=servo_data,
         servo_refs=servo_refs,
+        platform_refs=(platform_refs[0], platform_refs[1]),
         settings=s,
         keep_alive=keep_alive,
     )
     return handles
+
+
+def _reference_offset(reference: object) -> Callable[..., object]:
+    """Offset law of a platform constraint: the named symbolic Real ``reference``."""
+
+    def offset(mbs, t, itemNumber, lOffset):
+        return reference
+
+    return offset
 
 
 def _servo_torque(
