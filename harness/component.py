@@ -183,6 +183,16 @@ class Component:
     def make_setter(self, names: Sequence[str]) -> Callable[[Sequence[Any]], None]:
         """A function setting ``names`` from a sequence of values (built once, called per step)."""
         vrs = [self.port(n).value_reference for n in names]
+        if vrs and vrs == list(range(vrs[0], vrs[0] + len(vrs))):
+            # consecutive value references (a spec lists a port group in order): one slice
+            first, n, stop = vrs[0], len(vrs), vrs[0] + len(vrs)
+
+            def set_slice(values: Sequence[Any]) -> None:
+                if len(values) != n:
+                    raise ValueError(f"setter of {n} ports got {len(values)} values")
+                self.values[first:stop] = values
+
+            return set_slice
 
         def setter(values: Sequence[Any]) -> None:
             own = self.values

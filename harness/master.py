@@ -380,6 +380,9 @@ class Master:
         sparse = [o for o in observers if o.every != 1]
         has_stop = bool(self._stop_getters)
         tolerance = 1e-9 * h
+        # what each step does, looked up once
+        plan = [(st.component, [(tr.getter, tr.setter) for tr in st.transfers]) for st in stages]
+        records = [o.record for o in recording]
         self._initialized = False  # a new run needs a new initialisation (or a reset)
         for n in range(self.n_steps):
             t = start + n * h
@@ -393,11 +396,10 @@ class Master:
                 for stage, values in zip(stages, snapshot, strict=True):
                     for tr, v in zip(stage.transfers, values, strict=True):
                         tr.setter(v)
-            for stage in stages:
-                component = stage.component
+            for component, moves in plan:
                 if not jacobi:
-                    for tr in stage.transfers:
-                        tr.setter(tr.getter())
+                    for getter, setter in moves:
+                        setter(getter())
                 try:
                     status = component.do_step(t, h)
                 except ComponentError as exc:
@@ -412,8 +414,8 @@ class Master:
                     )
                     return self._failed(component, Status(status), message, t, n)
             t_next = start + (n + 1) * h
-            for observer in recording:
-                observer.record(t_next)
+            for record in records:
+                record(t_next)
             for observer in sparse:
                 if (n + 1) % observer.every == 0:
                     observer.record(t_next)
