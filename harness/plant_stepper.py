@@ -79,6 +79,7 @@ class SolverLoop:
         self._cpu: int | None = None
         self._cpu_set: set[int] | None = None
         self._caller_mask: set[int] = set()
+        self._caller_thread = 0
 
     # ---- control from the caller's thread ---------------------------------------------------
     @property
@@ -111,6 +112,16 @@ class SolverLoop:
             and self._cpu in self._caller_mask
             else None
         )
+        # Wait on the solver's CPU: a wake-up across cores costs tens of µs on virtual
+        # machines, more than the hand-over itself (same-core round trip: about 10 µs). The
+        # caller is pinned there for the run, not per step: each affinity change moves the
+        # thread, which on a loaded machine waits for that CPU (measured 1.9 ms per call,
+        # 0.3 s of a 0.8 s trial, with other jobs on both cores; 5.5 µs a pair when quiet).
+        # It gets its affinity back when the run ends (a trial resets the plant right after
+        # the master's run), so that nothing it starts afterwards inherits the single CPU.
+        self._caller_thread = threading.get_ident()
+        if self._cpu_set is not None:
+            os.sched_setaffinity(0, self._cpu_set)
         self._thread = threading.Thread(target=self._run, name="exudyn-solver", daemon=True)
         self._thread.start()
         _RUNNING.add(self)
@@ -122,20 +133,8 @@ class SolverLoop:
         if self._thread is None:
             raise RuntimeError("solver loop not started")
         self._remaining = steps
-        if self._cpu_set is None:
-            self._go.release()
-            self._done.acquire()
-        else:
-            # Wait on the solver's CPU: a wake-up across cores costs tens of µs on virtual
-            # machines, more than the hand-over itself (same-core round trip: about 10 µs).
-            # The caller's own affinity is restored at once, so that nothing it starts later
-            # inherits the single CPU.
-            os.sched_setaffinity(0, self._cpu_set)
-            try:
-                self._go.release()
-                self._done.acquire()
-            finally:
-                os.sched_setaffinity(0, self._caller_mask)
+        self._go.release()
+        self._done.acquire()
         self._check()
         self.steps_done += steps
 
@@ -188,6 +187,9 @@ class SolverLoop:
         if self._thread is not None:
             self._thread.join()
         self._thread = None
+        if self._cpu_set is not None and threading.get_ident() == self._caller_thread:
+            os.sched_setaffinity(0, self._caller_mask)
+        self._cpu_set = None
         _RUNNING.discard(self)
         self._collect_counters()
         self.solver = None

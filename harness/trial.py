@@ -213,12 +213,14 @@ class Trial:
             result = m.run()
         finally:
             wall = time.perf_counter() - wall
+        # Reset for the next trial: the same instances (and a loaded FMU) are reused. First,
+        # so that the plant's solver run ends (and the caller's CPU affinity is back) before
+        # the frame is built from the recording.
+        for component in m.components.values():
+            component.reset()
         frame = _timeseries(observer.to_dataframe(), desired_cop(self.step))
         summary = summarize(scenario, self.controller_name, seed, duration, result, frame)
         summary["wall_time_s"] = round(wall, 3)
-        # Reset for the next trial: the same instances (and a loaded FMU) are reused.
-        for component in m.components.values():
-            component.reset()
         return TrialResult(summary, frame if timeseries else None, result)
 
     def close(self) -> None:
