@@ -7,11 +7,12 @@ the items are built-in C++ items, and the servo torque law is an Exudyn symbolic
 function (an expression tree evaluated in C++):
 
 * platform: a rigid body whose six coordinates are tied to ground by coordinate constraints;
-  the roll and pitch constraints carry an ``offset`` that the stepper sets before every
-  solver step (prescribed motion);
+  the roll and pitch constraints' offsets are named symbolic Reals
+  (``ModelHandles.platform_refs``) that the stepper sets before every solver step
+  (prescribed motion);
 * joints: ``ObjectJointRevoluteZ`` between the bodies, each with an
-  ``ObjectConnectorTorsionalSpringDamper`` (the position servo) whose ``offset`` is the
-  servo reference;
+  ``ObjectConnectorTorsionalSpringDamper`` (the position servo) whose torque law reads the
+  servo reference from a named symbolic Real (``ModelHandles.servo_refs``);
 * feet: per FSR point an ``ObjectContactSphereTriangle`` (small sphere at the FSR point
   against one large triangle in the platform's top surface: unilateral, compliant, no
   friction) and per foot an ``ObjectJointGeneric`` that locks the sole centre's in-plane
@@ -78,6 +79,11 @@ class ModelHandles:
     contacts: dict[str, int]  # FSR -> contact object
     contact_data_nodes: dict[str, int]
     servo_data_nodes: dict[str, int]  # joint -> data node holding its continuous rotation
+    # joint -> the servo's reference angle, a named symbolic Real in its torque law: set with
+    # ``SetValue`` (about 1 µs), where the item's ``offset`` parameter cost 6-13 µs per call
+    servo_refs: dict[str, object] = field(default_factory=dict)
+    # roll, pitch: the offsets of the platform constraints, named symbolic Reals likewise
+    platform_refs: tuple[object, ...] = ()
     settings: PlantSettings = field(default_factory=PlantSettings)
     # symbolic user functions must outlive the system (they hold the expression trees)
     keep_alive: list = field(default_factory=list)
@@ -113,12 +119,26 @@ def build_model(geometry: PlantGeometry, settings: PlantSettings) -> ModelHandle
         )
     )
     # coordinate k of the platform node = offset_k (0 but for roll and pitch)
+    keep_alive: list = []
     constraints = []
     for k in range(6):
         mk = mbs.AddMarker(ei.MarkerNodeCoordinate(nodeNumber=platform_node, coordinate=k))
         constraints.append(
             mbs.AddObject(ei.ObjectConnectorCoordinate(markerNumbers=[ground_coord, mk]))
         )
+    # roll and pitch: the offset is a named symbolic Real, set before every solver step
+    platform_refs = []
+    for k, label in ((3, "platform_roll"), (4, "platform_pitch")):
+        ref = exu.symbolic.Real(label, 0.0)
+        offset = CreateSymbolicUserFunction(
+            mbs,
+            _reference_offset(ref),
+            "offsetUserFunction",
+            itemTypeName="ObjectConnectorCoordinate",
+        )
+        mbs.SetObjectParameter(constraints[k], "offsetUserFunction", offset)
+        platform_refs.append(ref)
+        keep_alive.extend((ref, offset))
     top = -pivot  # platform-frame origin in platform body coordinates
     platform_top = mbs.AddMarker(ei.MarkerBodyRigid(bodyNumber=platform, localPosition=top))
 
@@ -155,7 +175,7 @@ def build_model(geometry: PlantGeometry, settings: PlantSettings) -> ModelHandle
     # ---- joints with position servos ----
     servos: dict[str, int] = {}
     servo_data: dict[str, int] = {}
-    keep_alive: list = []
+    servo_refs: dict[str, object] = {}
     for name, j in geometry.joints.items():
         A = _Z_TO_X if abs(j.axis[0]) > 0.5 else _Z_TO_Y
         m0 = mbs.AddMarker(
@@ -184,14 +204,16 @@ def build_model(geometry: PlantGeometry, settings: PlantSettings) -> ModelHandle
                 offset=j.angle0,
             )
         )
+        servo_refs[name] = exu.symbolic.Real(f"ref_{name}", j.angle0)
         torque = CreateSymbolicUserFunction(
             mbs,
-            _servo_torque(j.effort, j.lower, j.upper, s.stop_stiffness),
+            _servo_torque(j.effort, j.lower, j.upper, s.stop_stiffness, servo_refs[name]),
             "springTorqueUserFunction",
             itemTypeName="ObjectConnectorTorsionalSpringDamper",
         )
         mbs.SetObjectParameter(servos[name], "springTorqueUserFunction", torque)
         keep_alive.append(torque)
+        keep_alive.append(servo_refs[name])
 
     # ---- foot contacts ----
     size = 1.0  # m, triangle far larger than any foot position on the platform
@@ -256,19 +278,32 @@ def build_model(geometry: PlantGeometry, settings: PlantSettings) -> ModelHandle
         contacts=contacts,
         contact_data_nodes=data_nodes,
         servo_data_nodes=servo_data,
+        servo_refs=servo_refs,
+        platform_refs=(platform_refs[0], platform_refs[1]),
         settings=s,
         keep_alive=keep_alive,
     )
     return handles
 
 
+def _reference_offset(reference: object) -> Callable[..., object]:
+    """Offset law of a platform constraint: the named symbolic Real ``reference``."""
+
+    def offset(mbs, t, itemNumber, lOffset):
+        return reference
+
+    return offset
+
+
 def _servo_torque(
-    effort: float, lower: float, upper: float, stop_stiffness: float
+    effort: float, lower: float, upper: float, stop_stiffness: float, reference: object
 ) -> Callable[..., object]:
     """Servo torque law of one joint, recorded as an Exudyn symbolic user function (evaluated
     in C++, no Python inside Newton).
 
-    ``rotation`` is the joint angle, ``offset`` the servo target, the return value the torque
+    ``rotation`` is the joint angle, ``reference`` (a named symbolic Real that the plant sets
+    before each solver step; the item's ``offset`` argument is not used) the servo target,
+    the return value the torque
     that the joint's spring-damper exerts against ``rotation``: the proportional part is
     limited to the joint's torque limit (the motor's), the damping part is not (a saturated
     damping term leaves a light link undamped between two saturated servos and Newton fails
@@ -277,7 +312,7 @@ def _servo_torque(
     esym = exu.symbolic
 
     def torque(mbs, t, itemNumber, rotation, angularVelocity, stiffness, damping, offset):
-        p = esym.min(esym.max(stiffness * (rotation - offset), -effort), effort)
+        p = esym.min(esym.max(stiffness * (rotation - reference), -effort), effort)
         stop = stop_stiffness * (esym.min(rotation - lower, 0.0) + esym.max(rotation - upper, 0.0))
         return p + damping * angularVelocity + stop
 
