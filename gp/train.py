@@ -2,8 +2,9 @@
 
 Profiles (:data:`PROFILES`), one dataclass each holding every setting of the pipeline:
 
-* ``quick``: 400 episodes (about 40 000 tuples: random actions topple the robot within a
-  second or so) and at most 200 tuples per action; a few minutes on 2 cores.
+* ``quick``: 1000 episodes (about 7000 tuples, one per 0.1 s decision: random actions
+  topple the robot within a second or so) and at most 200 tuples per action; about ten
+  minutes on 2 cores.
 * ``paper``: episodes of up to 20 000 control steps as in the paper (Section 4.1), 5000 of
   them (10× the paper's count, since here they end at a fall after about a second) and at
   most 500 tuples per action; about an hour on 2 cores, mostly simulation.
@@ -59,7 +60,9 @@ class Profile:
 PROFILES: dict[str, Profile] = {
     "quick": Profile(
         name="quick",
-        collect=CollectSettings(episodes=400, episode_length_s=20.0),
+        # A random walk of 0.1 s decisions topples the robot within about 1.5 s (15 tuples):
+        # 1000 episodes give every one of the 121 actions more than n_min tuples.
+        collect=CollectSettings(episodes=1000, episode_length_s=20.0),
         hgp=HGPSettings(n_max=200, n_fit=100, n_min=30),
     ),
     "paper": Profile(

@@ -17,6 +17,24 @@ from harness.plant import PlantComponent
 from harness.platform_profiles import Profile
 
 
+def smoothstep(s: float) -> tuple[float, float]:
+    """3s² − 2s³ on [0, 1] and its derivative: no jerk at either end of a ramp."""
+    s = min(max(s, 0.0), 1.0)
+    return s * s * (3.0 - 2.0 * s), 6.0 * s * (1.0 - s)
+
+
+class TiltRamp(Profile):
+    """The platform ramped smoothly from level to (roll, pitch) over ``duration``, then held."""
+
+    def __init__(self, roll: float, pitch: float, duration: float) -> None:
+        self.roll, self.pitch, self.duration = roll, pitch, duration
+
+    def at(self, t: float) -> tuple[float, float, float, float]:
+        f, df = smoothstep(t / self.duration)
+        rate = df / self.duration
+        return self.roll * f, self.pitch * f, self.roll * rate, self.pitch * rate
+
+
 class Held(Profile):
     """The platform held at a fixed pose."""
 

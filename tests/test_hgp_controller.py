@@ -71,10 +71,10 @@ def test_table_for_other_actions_is_refused(tmp_path: Path):
 
 
 # ---- on the plant: HGP only against random -------------------------------------------------------
-# A lean table made in the test: 150 random-action episodes (about 14 000 tuples), at most 60
-# tuples per action, short fits. The quick profile's table is bigger; this one keeps the test
-# near a minute on 2 cores.
-LEAN_EPISODES = 150
+# A lean table made in the test: 400 random-action episodes (one decision per 0.1 s, about
+# 6000 tuples), at most 60 tuples per action, short fits. The quick profile's table is
+# bigger; this one keeps the test near a minute on 2 cores.
+LEAN_EPISODES = 400
 SEEDS = range(10)
 
 

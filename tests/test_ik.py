@@ -18,7 +18,7 @@ from collections.abc import Iterator
 
 import numpy as np
 import pytest
-from plant_driver import drive
+from plant_driver import TiltRamp, drive, smoothstep
 
 from controller.ik import (
     ACTIONS,
@@ -34,7 +34,6 @@ from controller.ik import (
 from harness.nao import JOINTS, STANDING_POSTURE, joint_limits
 from harness.plant import PlantComponent
 from harness.plant_geometry import build_geometry, standing_geometry
-from harness.platform_profiles import Profile
 from harness.urdf import load_urdf
 
 FLAT = math.radians(1.0)  # the tolerance of "flat" and "level"
@@ -45,22 +44,6 @@ GRID = [
     for p in np.linspace(*OFFSET_LIMITS[0], 5)
     for r in np.linspace(*OFFSET_LIMITS[1], 3)
 ]
-
-
-def smoothstep(s: float) -> tuple[float, float]:
-    """3s² − 2s³ on [0, 1] and its derivative: no jerk at either end of a ramp."""
-    s = min(max(s, 0.0), 1.0)
-    return s * s * (3.0 - 2.0 * s), 6.0 * s * (1.0 - s)
-
-
-class TiltRamp(Profile):
-    def __init__(self, roll: float, pitch: float, duration: float) -> None:
-        self.roll, self.pitch, self.duration = roll, pitch, duration
-
-    def at(self, t: float) -> tuple[float, float, float, float]:
-        f, df = smoothstep(t / self.duration)
-        rate = df / self.duration
-        return self.roll * f, self.pitch * f, self.roll * rate, self.pitch * rate
 
 
 def balancing_tilt(o_p: float, o_r: float) -> tuple[float, float, np.ndarray]:

@@ -15,7 +15,7 @@ from collections.abc import Iterator
 
 import numpy as np
 import pytest
-from plant_driver import drive
+from plant_driver import TiltRamp, drive, smoothstep
 
 from controller.ik import LIMITS, IKFamily
 from controller.ik import ik_targets as any_ik_targets
@@ -24,7 +24,6 @@ from harness.nao import JOINTS, STANDING_POSTURE
 from harness.plant import PlantComponent
 from harness.plant_geometry import ARMS_DOWN
 from harness.plant_initial import platform_rotation
-from harness.platform_profiles import Profile
 from harness.urdf import load_urdf
 
 URDF = load_urdf()
@@ -137,22 +136,6 @@ RAMP = 8.0  # s, platform and IK ramp in together
 HOLD = 5.0  # s, then held
 FLAT_SOLE = math.radians(0.5)
 LEVEL_PELVIS = math.radians(1.0)
-
-
-def smoothstep(s: float) -> tuple[float, float]:
-    """3s² − 2s³ on [0, 1] and its derivative: no jerk at either end of a ramp."""
-    s = min(max(s, 0.0), 1.0)
-    return s * s * (3.0 - 2.0 * s), 6.0 * s * (1.0 - s)
-
-
-class TiltRamp(Profile):
-    def __init__(self, roll: float, pitch: float, duration: float) -> None:
-        self.roll, self.pitch, self.duration = roll, pitch, duration
-
-    def at(self, t: float) -> tuple[float, float, float, float]:
-        f, df = smoothstep(t / self.duration)
-        rate = df / self.duration
-        return self.roll * f, self.pitch * f, self.roll * rate, self.pitch * rate
 
 
 @pytest.fixture(scope="module")
