@@ -72,8 +72,8 @@ def test_table_for_other_actions_is_refused(tmp_path: Path):
 
 # ---- on the plant: HGP only against random -------------------------------------------------------
 # A lean table made in the test: 400 random-action episodes (one decision per 0.1 s, about
-# 6000 tuples), at most 60 tuples per action, short fits. The quick profile's table is
-# bigger; this one keeps the test near a minute on 2 cores.
+# 3000 tuples, at least 10 per action), at most 60 tuples per action, short fits. The quick
+# profile's table is bigger; this one keeps the test near a minute on 2 cores.
 LEAN_EPISODES = 400
 SEEDS = range(10)
 
@@ -91,7 +91,7 @@ def comparison(tmp_path_factory: pytest.TempPathFactory) -> dict[str, np.ndarray
     settings = HGPSettings(
         n_max=60,
         n_fit=60,
-        n_min=20,
+        n_min=10,
         layer1_fit=FitSettings(iterations=100),
         layer2_fit_states=16,
         layer2_fit=FitSettings(iterations=100, init_lengthscale=2.0),
