@@ -40,6 +40,7 @@ ACTION_LEVELS = np.linspace(-ACTION_LIMIT, ACTION_LIMIT, 11)
 ACTIONS = np.array([(p, r) for p in ACTION_LEVELS for r in ACTION_LEVELS])
 NO_CHANGE = int(np.flatnonzero((ACTIONS == 0.0).all(axis=1))[0])
 BRAKE_TIME = 0.1  # s, time constant of the approach to an offset limit (AnkleOffset.advance)
+BRAKE_ZONE = 0.1  # rad from a limit where the brake acts
 
 
 class IKFamily(IntEnum):
@@ -156,12 +157,16 @@ class AnkleOffset:
     def advance(self, change: np.ndarray, h: float) -> np.ndarray:
         """Move by ``change`` in one servo step of ``h`` s, braking near the limits.
 
-        Toward a limit the offset moves at most distance·h/BRAKE_TIME per step, so it
-        approaches the limit exponentially and its rate falls to zero smoothly: stopping in
-        one step excites the servos' lean mode (a 9 Hz ringing of the contact forces).
+        Within BRAKE_ZONE of a limit the offset moves toward it at most distance·h/BRAKE_TIME
+        per step, so it approaches the limit exponentially and its rate falls to zero
+        smoothly: stopping in one step excites the servos' lean mode (a 9 Hz ringing of the
+        contact forces). At rates up to BRAKE_ZONE/BRAKE_TIME (1 rad/s, the largest action
+        per 0.1 s) the brake is continuous; farther out a change passes unchanged.
         """
         lo, hi = self.limits[:, 0], self.limits[:, 1]
         k = min(1.0, h / BRAKE_TIME)
-        step = np.clip(change, k * (lo - self.value), k * (hi - self.value))
+        down = np.where(self.value - lo < BRAKE_ZONE, k * (lo - self.value), -np.inf)
+        up = np.where(hi - self.value < BRAKE_ZONE, k * (hi - self.value), np.inf)
+        step = np.clip(change, down, up)
         np.clip(self.value + step, lo, hi, out=self.value)
         return self.value

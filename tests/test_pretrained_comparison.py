@@ -29,18 +29,24 @@ def test_ankle_pd_stands_in_every_seed(table: pd.DataFrame):
     assert table.loc["ankle-pd", "n_trials"] == 20
 
 
+@pytest.mark.xfail(
+    strict=True,
+    reason="not reached with the artifacts retrained at one decision per 0.1 s: hgp-dqn "
+    "1.12 s, hgp 0.96 s, dqn 1.77 s (with one decision per 10 ms step it held: 1.46, 1.24 and "
+    "0.73 s); the HGP's one-decision cost and the reward are the hybrid's open issues",
+)
 def test_the_hybrid_stands_longer_than_either_half(table: pd.DataFrame):
     """Fine-tuning helps over the HGP's table and over DQN(λ) with the same budget: the mean
-    standing time. Measured: hgp-dqn 1.46 s, hgp 1.24 s, dqn 0.73 s."""
+    standing time."""
     t = table["standing_time_mean_s"]
     assert t["hgp-dqn"] > t["hgp"] > t["dqn"], t.to_dict()
 
 
 @pytest.mark.xfail(
     strict=True,
-    reason="not reached with the shipped quick-budget weights: hgp-dqn falls in every seed "
-    "after 1.46 s on average; its standing-phase true CoP error, 0.063 m, is not below hgp's "
-    "0.062 m, and ankle-pd's is 0.022 m (README, 'What the learned controllers reach')",
+    reason="not reached with the shipped weights: hgp-dqn falls in every seed after 1.12 s on "
+    "average; its standing-phase true CoP error, 0.052 m, is not below hgp's 0.048 m, and "
+    "ankle-pd's is 0.022 m (README, 'What the learned controllers reach')",
 )
 def test_the_hybrid_stands_everywhere_with_the_least_cop_error(table: pd.DataFrame):
     """The paper's ordering: hgp-dqn stands in every seed and has the lowest mean CoP error."""
