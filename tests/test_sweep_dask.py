@@ -92,7 +92,8 @@ def test_a_worker_killed_mid_sweep_has_its_trials_rerun(cluster, tmp_path, seria
     assert trials["trial_id"].is_unique
     assert (trials["status"] == "ok").all()
     assert trials.equals(serial_standing)
-    client.wait_for_workers(2, timeout=60)
+    # the nanny restarts the killed worker (it imports the plant again: slow on a busy machine)
+    client.wait_for_workers(2, timeout=300)
     assert pids[0] not in client.run(os.getpid).values()
 
 
