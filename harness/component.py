@@ -72,6 +72,34 @@ class PortInfo:
     unit: str = ""
     description: str = ""
     value_reference: int = -1
+    # FMI "initial": "exact" (the start value is used as is and may be set before the run),
+    # "approx", "calculated", or "" (an input, which has none).
+    initial: str = ""
+
+    @property
+    def start_settable(self) -> bool:
+        """Whether a value may be set before the run (FMI 2.0: inputs, initial="exact")."""
+        return (
+            self.causality is Causality.INPUT
+            or (
+                self.causality is Causality.PARAMETER
+                and self.variability is not Variability.CONSTANT
+            )
+            or (
+                self.causality is Causality.OUTPUT
+                and self.initial == "exact"
+                and self.variability is not Variability.CONSTANT
+            )
+        )
+
+
+def default_initial(causality: Causality, variability: Variability) -> str:
+    """FMI 2.0's default of ``initial`` for a causality and variability (its table 3)."""
+    if causality is Causality.INPUT or causality is Causality.INDEPENDENT:
+        return ""
+    if causality is Causality.PARAMETER or variability is Variability.CONSTANT:
+        return "exact"
+    return "calculated"
 
 
 def Port(  # noqa: N802 - reads like a declaration, as in FMI tooling
@@ -82,8 +110,12 @@ def Port(  # noqa: N802 - reads like a declaration, as in FMI tooling
     unit: str = "",
     variability: str | None = None,
     description: str = "",
+    initial: str | None = None,
 ) -> PortInfo:
-    """Declare a port; the variability defaults to FMI's usual one for the causality."""
+    """Declare a port; variability and initial default to FMI's usual ones for the causality.
+
+    ``initial="exact"`` on an output (a state) lets a system file set its start value.
+    """
     if variability is None:
         if causality == "parameter":
             variability = "fixed"
@@ -98,23 +130,30 @@ def Port(  # noqa: N802 - reads like a declaration, as in FMI tooling
         start = int(start)
     elif port_type is PortType.REAL:
         start = float(start)
+    cause, var = Causality(causality), Variability(variability)
     return PortInfo(
         name=name,
-        causality=Causality(causality),
-        variability=Variability(variability),
+        causality=cause,
+        variability=var,
         type=port_type,
         start=start,
         unit=unit,
         description=description,
+        initial=default_initial(cause, var) if initial is None else initial,
     )
 
 
 class ComponentError(Exception):
-    """A component failed; ``status`` is the FMI status that ended the call."""
+    """A component failed; ``status`` is the FMI status that ended the call.
 
-    def __init__(self, message: str, status: Status = Status.ERROR) -> None:
+    ``component``: the name of the component that failed ("" when not known), so that the
+    master names the right one when a getter or setter of a transfer raises.
+    """
+
+    def __init__(self, message: str, status: Status = Status.ERROR, component: str = "") -> None:
         super().__init__(message)
         self.status = status
+        self.component = component
 
 
 class Component:
@@ -127,13 +166,20 @@ class Component:
     ``direct_feedthrough``: whether an output computed in ``do_step(t, h)`` depends on the
     inputs set for that step without passing through a state (a static gain does, a filter
     or the multibody plant does not). The Gauss-Seidel master uses it to find loops it
-    cannot order (algebraic loops).
+    cannot order (algebraic loops). ``dependencies`` refines it per output (output -> the
+    inputs it depends on directly, as FMI's ModelStructure); outputs it does not list follow
+    ``direct_feedthrough``.
+
+    ``terminated``: set by a component that ends the simulation from inside (FMI's
+    fmi2Terminated): the master then ends the run normally at the last completed step.
     """
 
     ports: ClassVar[Sequence[PortInfo]] = ()
     kind: ClassVar[str] = ""  # spec in fmu_specs/ this component implements ("" = none)
     direct_feedthrough: ClassVar[bool] = True
+    dependencies: ClassVar[dict[str, Sequence[str]]] = {}
     description: ClassVar[str] = ""
+    terminated: bool = False
 
     def __init__(self, name: str = "", ports: Sequence[PortInfo] | None = None) -> None:
         declared = list(ports if ports is not None else type(self).ports)
@@ -160,6 +206,15 @@ class Component:
             raise KeyError(
                 f"component {self.name!r} has no port {name!r} (ports: {known})"
             ) from None
+
+    def output_dependencies(self) -> dict[str, tuple[str, ...]]:
+        """For every output, the inputs it depends on directly (within one step)."""
+        inputs = tuple(self.names(Causality.INPUT))
+        declared = type(self).dependencies
+        every = inputs if self.direct_feedthrough else ()
+        return {
+            o: tuple(declared[o]) if o in declared else every for o in self.names(Causality.OUTPUT)
+        }
 
     def get(self, vrs: Sequence[int]) -> list[Any]:
         values = self.values
@@ -206,10 +261,12 @@ class Component:
 
     def set_value(self, name: str, value: Any) -> None:
         port = self.port(name)
-        if port.causality not in (Causality.INPUT, Causality.PARAMETER):
+        if port.causality not in (Causality.INPUT, Causality.PARAMETER) and not (
+            port.start_settable
+        ):
             raise ComponentError(
                 f"component {self.name!r}: port {name!r} is an {port.causality.value}, "
-                "only inputs and parameters can be set"
+                'only inputs and parameters (and outputs with initial="exact") can be set'
             )
         if port.type is PortType.REAL:
             value = float(value)
@@ -247,6 +304,7 @@ class Component:
         """Back to the instantiated state: every port at its start value."""
         self.values = [p.start for p in self.port_list]
         self.time = self.start_time
+        self.terminated = False
 
     def terminate(self) -> None:
         """Release resources; the component is not used afterwards."""

@@ -60,6 +60,7 @@ from harness.component import (
     PortType,
     Status,
     Variability,
+    default_initial,
 )
 from harness.errors import HarnessError
 from harness.io import file_sha256
@@ -362,15 +363,17 @@ class FMUComponent(Component):
                 if ptype is None:
                     raise ValueError(f"type {v.type}")
                 unit = v.unit or (getattr(v.declaredType, "unit", None) or "")
+                causality, variability = Causality(v.causality), Variability(v.variability)
                 port = PortInfo(
                     name=v.name,
-                    causality=Causality(v.causality),
-                    variability=Variability(v.variability),
+                    causality=causality,
+                    variability=variability,
                     type=ptype,
                     start=_parse_start(v.start, ptype),
                     unit=unit,
                     description=v.description or "",
                     value_reference=int(v.valueReference),
+                    initial=v.initial or default_initial(causality, variability),
                 )
             except ValueError as e:
                 raise HarnessError(
@@ -430,6 +433,9 @@ class FMUComponent(Component):
             for p in self.port_list
             if p.causality is Causality.OUTPUT
         }
+
+    def output_dependencies(self) -> dict[str, tuple[str, ...]]:
+        return dict(self.feedthrough)
 
     def __repr__(self) -> str:
         return f"FMUComponent({str(self.path)!r}, name={self.name!r})"
@@ -493,10 +499,12 @@ class FMUComponent(Component):
 
     def _settable(self, name: str) -> PortInfo:
         port = self.port(name)
-        if port.causality not in (Causality.INPUT, Causality.PARAMETER):
+        if port.causality not in (Causality.INPUT, Causality.PARAMETER) and not (
+            port.start_settable
+        ):
             raise ComponentError(
                 f"component {self.name!r}: port {name!r} is an {port.causality.value}, "
-                "only inputs and parameters can be set"
+                'only inputs and parameters (and outputs with initial="exact") can be set'
             )
         return port
 
@@ -649,7 +657,9 @@ class FMUComponent(Component):
         """Raise :class:`ComponentError` for a status worse than warning."""
         st = self._status(fname, status)
         if st > Status.WARNING:
-            raise ComponentError(f"component {self.name!r}: {fname}: {self.message}", st)
+            raise ComponentError(
+                f"component {self.name!r}: {fname}: {self.message}", st, component=self.name
+            )
 
     def _not_instantiated(self) -> ComponentError:
         if self._state == _BROKEN:
@@ -777,7 +787,23 @@ class FMUComponent(Component):
         st = self._status("fmi2DoStep", status)
         if st is Status.WARNING:
             self.time = t + h
+        elif st is Status.DISCARD and self._reports_terminated():
+            # FMI 2.0: discard with fmi2Terminated = true is the FMU ending the simulation
+            # (FMPy and libcosim stop there too), not a failure.
+            self.terminated = True
         return st
+
+    def _reports_terminated(self) -> bool:
+        flag = ctypes.c_int(0)
+        try:
+            status = self._fmu.dll.fmi2GetBooleanStatus(  # type: ignore[union-attr]
+                self._handle,
+                3,
+                ctypes.byref(flag),  # 3: fmi2Terminated
+            )
+        except Exception:  # an FMU without the query: an ordinary discard
+            return False
+        return status == Status.OK and bool(flag.value)
 
     def reset(self) -> None:
         """``fmi2Reset``, then every start value set again: as right after ``instantiate``."""
@@ -792,6 +818,7 @@ class FMUComponent(Component):
             return
         self._call("fmi2Reset")
         self._state = _INSTANTIATED
+        self.terminated = False
         self.message = ""
         self._error_text = None
         self.time = self.start_time
@@ -824,7 +851,8 @@ class FMUComponent(Component):
             # the instance is abandoned (and its library left loaded).
             return
         try:
-            if handle is not None and state in (_INITIALIZING, _STEPPING):
+            # FMI 2.0 allows fmi2Terminate after a step only, not in initialisation mode.
+            if handle is not None and state == _STEPPING:
                 status = fmu.dll.fmi2Terminate(handle)
                 if status > Status.WARNING:
                     log.warning(

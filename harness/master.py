@@ -13,23 +13,53 @@ Schemes and the delay they put on a connection ``a.y -> b.u`` (communication ste
   whose source steps earlier has no delay. A loop is broken at the input of a component
   without direct feedthrough (a state-holding one, such as the plant), which steps first and
   reads the loop's value of t: that connection (the "back edge") carries one step of delay.
-  A loop made only of direct-feedthrough components cannot be ordered that way (an algebraic
-  loop) and is refused; Jacobi accepts it.
+  Feedthrough is taken per output (FMI ModelStructure; :meth:`Component.output_dependencies`
+  for native components), so a loop between components is an algebraic loop only when it
+  closes at port level (an input that feeds an output directly, all the way round): that is
+  refused, Jacobi accepts it. A loop that closes only between components is broken at an
+  input that feeds no output directly, else at the connection into the component listed
+  first.
+
+Initialisation: in initialisation mode the values of the connections are transferred
+repeatedly until they no longer change (at most one round per component, as libcosim does),
+then the components leave initialisation mode in data-flow order with their inputs
+transferred just before; so initial values do not depend on the order of the components.
+
+Rules of the experiment (checked when the system is built, each breach one error line):
+
+* the step must divide ``stop - start``, unless ``shorten_last_step`` (then the last step is
+  shorter, as FMPy does, and every FMU must accept a variable communication step);
+* an event acts at a communication point ``start + n h`` with ``start <= t < stop``, and after
+  the start it may set an input or a ``tunable`` parameter only (FMI 2.0: a ``fixed`` one only
+  before the run);
+* a component that ends the simulation from inside (fmi2Discard with fmi2Terminated) ends
+  the run normally at the last completed communication point.
 
 :meth:`Master.delays` lists the delay (in steps) of every connection under the chosen scheme.
 """
 
 from __future__ import annotations
 
+import logging
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from harness.component import Causality, Component, ComponentError, Status
+from harness.component import (
+    Causality,
+    Component,
+    ComponentError,
+    PortInfo,
+    PortType,
+    Status,
+    Variability,
+)
 from harness.errors import HarnessError
 from harness.observers import Observer
 from harness.spec import check_ports
+
+log = logging.getLogger(__name__)
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 
@@ -96,7 +126,8 @@ def split_variable(text: str) -> tuple[str, str]:
 class Master:
     """Fixed-step co-simulation master.
 
-    ``step`` is the communication step h; ``stop - start`` must be a whole number of steps.
+    ``step`` is the communication step h; ``stop - start`` must be a whole number of steps,
+    unless ``shorten_last_step`` is true: then the last step ends at ``stop``.
     """
 
     def __init__(
@@ -105,6 +136,7 @@ class Master:
         start: float = 0.0,
         stop: float = 1.0,
         algorithm: str = "gauss-seidel",
+        shorten_last_step: bool = False,
     ) -> None:
         if algorithm not in ALGORITHMS:
             raise HarnessError(
@@ -120,7 +152,18 @@ class Master:
         self.step = float(step)
         self.start = float(start)
         self.stop = float(stop)
-        self.n_steps = self._whole_steps(self.stop - self.start, "stop - start")
+        self.shorten_last_step = bool(shorten_last_step)
+        self.last_step = self.step
+        if self.shorten_last_step:
+            whole = math.floor((self.stop - self.start) / self.step + 1e-9)
+            rest = (self.stop - self.start) - whole * self.step
+            if rest > 1e-9 * max(1.0, self.stop - self.start):
+                self.n_steps = whole + 1
+                self.last_step = rest
+            else:
+                self.n_steps = max(whole, 1)
+        else:
+            self.n_steps = self._whole_steps(self.stop - self.start, "stop - start")
         self.algorithm = algorithm
         self.components: dict[str, Component] = {}
         self.connections: list[Connection] = []
@@ -132,6 +175,7 @@ class Master:
         self._instantiated = False
         self._order: list[str] = []
         self._stages: list[_Stage] = []
+        self._init_stages: list[_Stage] = []
         self._stop_getters: list[tuple[str, Callable[[], list[Any]]]] = []
 
     # ---- building a system ------------------------------------------------------------------
@@ -140,7 +184,8 @@ class Master:
         if n < 1 or abs(n * self.step - interval) > 1e-9 * max(1.0, abs(interval)):
             raise HarnessError(
                 f"step {self.step!r} does not divide the interval {what} = {interval!r}; "
-                "choose a step that fits a whole number of times"
+                "choose a step that fits a whole number of times "
+                "(or shorten_last_step = true to end with a shorter step)"
             )
         return n
 
@@ -186,6 +231,8 @@ class Master:
                 f"connection {source} -> {target}: type {sinfo.type.value} cannot feed "
                 f"{dinfo.type.value}"
             )
+        if sinfo.type is PortType.REAL:
+            _check_units(f"connection {source} -> {target}", source, sinfo, target, dinfo)
         for c in self.connections:
             if (c.target, c.target_port) == (dst.name, dport):
                 raise HarnessError(
@@ -198,14 +245,18 @@ class Master:
         return connection
 
     def set(self, variable: str, value: Any) -> None:
-        """Set a parameter or an unconnected input before the run (kept across resets)."""
+        """Set a parameter, an unconnected input or an initial="exact" output before the run.
+
+        The value is checked against the port's type now (kept across resets).
+        """
         component, port = self._resolve(variable, "value of")
         info = component.port(port)
-        if info.causality not in (Causality.PARAMETER, Causality.INPUT):
+        if not info.start_settable:
             raise HarnessError(
-                f"{variable} is a {info.causality.value}; only parameters and inputs can be set"
+                f"{variable} is a {info.causality.value} (initial = {info.initial or 'none'!r}); "
+                'only parameters, inputs and outputs with initial = "exact" can be set'
             )
-        self.parameters[(component.name, port)] = value
+        self.parameters[(component.name, port)] = _checked_value(variable, info, value)
 
     def observe(self, variables: Sequence[str], every: int = 1) -> Observer:
         """Record ``variables`` (``comp.port``) at the start and after every ``every`` steps."""
@@ -217,8 +268,12 @@ class Master:
     def stop_when(self, variable: str) -> None:
         """End the run early as soon as the Boolean output ``variable`` is true."""
         component, port = self._resolve(variable, "stop condition")
-        if component.port(port).causality is not Causality.OUTPUT:
-            raise HarnessError(f"stop condition {variable} must be an output")
+        info = component.port(port)
+        if info.causality is not Causality.OUTPUT or info.type is not PortType.BOOLEAN:
+            raise HarnessError(
+                f"stop condition {variable} is a {info.type.value} {info.causality.value}; "
+                "a stop condition must be a Boolean output"
+            )
         self.stop_conditions.append((component.name, port))
 
     def at(self, time: float, variable: str, value: Any) -> Event:
@@ -230,10 +285,30 @@ class Master:
                 f"event target {variable} is a {info.causality.value}; "
                 "events change parameters and inputs"
             )
-        if not (self.start <= time <= self.stop):
+        if not (self.start <= time < self.stop):
             raise HarnessError(
-                f"event time {time!r} for {variable} lies outside [{self.start}, {self.stop}]"
+                f"event time {time!r} for {variable} lies outside [{self.start}, {self.stop}): "
+                "an event acts at a communication point before the stop time"
             )
+        n = round((time - self.start) / self.step)
+        if abs(self.start + n * self.step - time) > 1e-9 * max(1.0, abs(time)):
+            below = math.floor((time - self.start) / self.step)
+            before, after = (self.start + k * self.step for k in (below, below + 1))
+            raise HarnessError(
+                f"event time {time!r} for {variable} is not a communication point "
+                f"start + n * step (the nearest are {before:g} and {after:g})"
+            )
+        if (
+            n > 0
+            and info.causality is Causality.PARAMETER
+            and info.variability is not Variability.TUNABLE
+        ):
+            raise HarnessError(
+                f"event at t = {time!r} sets {variable}, a {info.variability.value} parameter; "
+                "FMI 2.0 allows only tunable parameters to change during the run "
+                f"(set it at t = {self.start:g} or in 'parameters')"
+            )
+        value = _checked_value(f"event value of {variable}", info, value)
         event = Event(float(time), component.name, port, value)
         self.events.append(event)
         self.events.sort(key=lambda e: e.time)
@@ -254,10 +329,31 @@ class Master:
                     f"event target {event.component}.{event.port} is a connected input; "
                     "an event can only set a parameter or a free input"
                 )
+        if self.shorten_last_step and self.last_step != self.step:
+            for component in self.components.values():
+                if getattr(component, "can_handle_variable_step", True) is False:
+                    raise HarnessError(
+                        f"shorten_last_step: component {component.name!r} cannot handle a "
+                        "variable communication step (canHandleVariableCommunicationStepSize "
+                        "is false); choose a step that divides stop - start"
+                    )
         self._order = self._stepping_order()
-        position = {name: i for i, name in enumerate(self._order)}
-        self._stages = []
-        for name in self._order:
+        self._stages = self._make_stages(self._order)
+        # Initialisation in data-flow order whatever the scheme, so that initial values do
+        # not depend on the order of the components in the file.
+        init_order = self._order if self.algorithm != "jacobi" else self._data_flow_order(False)
+        self._init_stages = (
+            self._stages if init_order == self._order else self._make_stages(init_order)
+        )
+        self._stop_getters = [
+            (f"{n}.{p}", self.components[n].make_getter([p])) for n, p in self.stop_conditions
+        ]
+        self._built = True
+
+    def _make_stages(self, order: list[str]) -> list[_Stage]:
+        position = {name: i for i, name in enumerate(order)}
+        stages = []
+        for name in order:
             stage = _Stage(self.components[name])
             by_source: dict[str, list[Connection]] = {}
             for c in self.connections:
@@ -272,37 +368,87 @@ class Master:
                         stage.component.make_setter([c.target_port for c in group]),
                     )
                 )
-            self._stages.append(stage)
-        self._stop_getters = [
-            (f"{n}.{p}", self.components[n].make_getter([p])) for n, p in self.stop_conditions
-        ]
-        self._built = True
+            stages.append(stage)
+        return stages
 
     def _stepping_order(self) -> list[str]:
-        names = list(self.components)
         if self.algorithm == "jacobi":
-            return names  # every connection is delayed: any order is the same
-        edges = {(c.source, c.target) for c in self.connections}
-        # Break loops at the inputs of components without direct feedthrough, then the
-        # remaining graph must be acyclic.
+            return list(self.components)  # every connection is delayed: any order is the same
+        return self._data_flow_order(True)
+
+    def _dependencies(self) -> dict[str, dict[str, tuple[str, ...]]]:
+        return {name: c.output_dependencies() for name, c in self.components.items()}
+
+    def _algebraic_loop(self, deps: dict[str, dict[str, tuple[str, ...]]]) -> str | None:
+        """A loop at port level (connections and direct feedthrough), as text, or None."""
+        nodes: list[str] = []
+        edges: set[tuple[str, str]] = set()
+        for name, component in self.components.items():
+            nodes.extend(f"{name}.{p.name}" for p in component.port_list)
+            for output, inputs in deps[name].items():
+                edges.update((f"{name}.{i}", f"{name}.{output}") for i in inputs)
+        edges.update(
+            (f"{c.source}.{c.source_port}", f"{c.target}.{c.target_port}") for c in self.connections
+        )
+        for scc in _strongly_connected(nodes, edges):
+            if len(scc) < 2:
+                continue
+            members = set(scc)
+            successors = {n: sorted(d for s, d in edges if s == n and d in members) for n in scc}
+            path, seen = [scc[0]], {scc[0]: 0}
+            while True:  # walk inside the component until a port repeats: that is a loop
+                nxt = successors[path[-1]][0]
+                if nxt in seen:
+                    cycle = path[seen[nxt] :]
+                    break
+                seen[nxt] = len(path)
+                path.append(nxt)
+            comps = [cycle[0].partition(".")[0]]
+            for port in cycle[1:]:
+                owner = port.partition(".")[0]
+                if owner != comps[-1]:
+                    comps.append(owner)
+            if comps[-1] == comps[0] and len(comps) > 1:
+                comps.pop()
+            rotate = min(range(len(comps)), key=lambda i: list(self.components).index(comps[i]))
+            comps = comps[rotate:] + comps[:rotate]
+            return f"{' -> '.join([*comps, comps[0]])} (through {' -> '.join(cycle)})"
+        return None
+
+    def _data_flow_order(self, refuse_algebraic_loops: bool) -> list[str]:
+        names = list(self.components)
+        deps = self._dependencies()
+        if refuse_algebraic_loops:
+            loop = self._algebraic_loop(deps)
+            if loop is not None:
+                raise HarnessError(
+                    f"algebraic loop {loop}: every input on it feeds an output directly, "
+                    "so gauss-seidel cannot order it; use algorithm = 'jacobi'"
+                )
+        feeds = {name: {i for inputs in d.values() for i in inputs} for name, d in deps.items()}
+        ends: dict[tuple[str, str], set[str]] = {}
+        for c in self.connections:
+            ends.setdefault((c.source, c.target), set()).add(c.target_port)
+        edges = set(ends)
+        # A loop between components is broken where the delay lands on a state: at a
+        # connection whose inputs feed no output directly (the plant, a filter).
         relaxed = set(edges)
         for scc in _strongly_connected(names, edges):
             if len(scc) > 1 or (scc[0], scc[0]) in edges:
                 members = set(scc)
                 for s, d in edges:
-                    if (
-                        s in members
-                        and d in members
-                        and not getattr(self.components[d], "direct_feedthrough", True)
-                    ):
+                    if s in members and d in members and not ends[(s, d)] & feeds[d]:
                         relaxed.discard((s, d))
+        # What is left closes between components only (no port-level loop), or is an
+        # algebraic loop that Jacobi initialises: break it at the connections into the
+        # component listed first, so that the order is still reproducible.
+        position = {name: i for i, name in enumerate(names)}
         for scc in _strongly_connected(names, relaxed):
             if len(scc) > 1 or (scc[0], scc[0]) in relaxed:
-                loop = " -> ".join([*scc, scc[0]])
-                raise HarnessError(
-                    f"algebraic loop {loop}: every component in it has direct feedthrough, "
-                    "so gauss-seidel cannot order it; use algorithm = 'jacobi'"
-                )
+                members = set(scc)
+                for s, d in list(relaxed):
+                    if s in members and d in members and position[s] >= position[d]:
+                        relaxed.discard((s, d))
         return _topological(names, relaxed)
 
     def delays(self) -> dict[str, int]:
@@ -339,6 +485,7 @@ class Master:
                 component._instantiated_by_master = True  # type: ignore[attr-defined]
         self._instantiated = True
         for component in self.components.values():
+            component.terminated = False
             component.setup_experiment(self.start, self.stop)
         for component in self.components.values():
             component.enter_initialization()
@@ -346,7 +493,22 @@ class Master:
         for event in self.events:
             if event.time <= self.start:
                 self.components[event.component].set_value(event.port, event.value)
-        for stage in self._stages:
+        stages = self._init_stages
+        # Initialisation mode: transfer until nothing changes (an FMU computes its outputs
+        # from its inputs here), at most one round per component (a chain of n components
+        # needs n - 1 rounds in the worst order, plus one that sees no change).
+        previous = None
+        for _ in range(len(stages) + 1):
+            values = []
+            for stage in stages:
+                for transfer in stage.transfers:
+                    v = transfer.getter()
+                    transfer.setter(v)
+                    values.append(v)
+            if values == previous:
+                break
+            previous = values
+        for stage in stages:
             for transfer in stage.transfers:
                 transfer.setter(transfer.getter())
             stage.component.exit_initialization()
@@ -363,16 +525,13 @@ class Master:
                 return self._failed_initialization(exc.status, str(exc))
             except Exception as exc:  # a component's bug ends the run, not the process
                 return self._failed_initialization(Status.ERROR, f"{type(exc).__name__}: {exc}")
-        for observer in self.observers:
-            observer.record(self.start)
-        stopped = self._check_stop(self.start, 0)
-        if stopped is not None:
-            return stopped
+        self._initialized = False  # a new run needs a new initialisation (or a reset)
         events = [e for e in self.events if e.time > self.start]
         event_index = 0
         next_event = events[0].time if events else math.inf
         h = self.step
         start = self.start
+        stop = self.stop
         stages = self._stages
         jacobi = self.algorithm == "jacobi"
         observers = self.observers
@@ -380,50 +539,93 @@ class Master:
         sparse = [o for o in observers if o.every != 1]
         has_stop = bool(self._stop_getters)
         tolerance = 1e-9 * h
-        # what each step does, looked up once
-        plan = [(st.component, [(tr.getter, tr.setter) for tr in st.transfers]) for st in stages]
+        components = self.components
+        # What each step does, looked up once. Jacobi: every transfer reads the values of t
+        # first (one flat list), then every component steps.
+        plan = [
+            (st.component, st.component.do_step, [(tr.getter, tr.setter) for tr in st.transfers])
+            for st in stages
+        ]
+        steppers = [(component, do_step) for component, do_step, _ in plan]
+        getters = [tr.getter for st in stages for tr in st.transfers]
+        setters = [tr.setter for st in stages for tr in st.transfers]
         records = [o.record for o in recording]
-        self._initialized = False  # a new run needs a new initialisation (or a reset)
-        for n in range(self.n_steps):
-            t = start + n * h
-            while next_event <= t + tolerance:
-                e = events[event_index]
-                self.components[e.component].set_value(e.port, e.value)
-                event_index += 1
-                next_event = events[event_index].time if event_index < len(events) else math.inf
-            if jacobi:
-                snapshot = [[tr.getter() for tr in st.transfers] for st in stages]
-                for stage, values in zip(stages, snapshot, strict=True):
-                    for tr, v in zip(stage.transfers, values, strict=True):
-                        tr.setter(v)
-            for component, moves in plan:
-                if not jacobi:
-                    for getter, setter in moves:
-                        setter(getter())
-                try:
-                    status = component.do_step(t, h)
-                except ComponentError as exc:
-                    return self._failed(component, exc.status, str(exc), t, n)
-                except Exception as exc:  # a plug-in's bug ends the trial, not the sweep
-                    return self._failed(
-                        component, Status.ERROR, f"{type(exc).__name__}: {exc}", t, n
-                    )
-                if status > Status.WARNING:
-                    message = getattr(component, "message", "") or (
-                        f"do_step returned {Status(status).name.lower()}"
-                    )
-                    return self._failed(component, Status(status), message, t, n)
-            t_next = start + (n + 1) * h
-            for record in records:
-                record(t_next)
-            for observer in sparse:
-                if (n + 1) % observer.every == 0:
-                    observer.record(t_next)
-            if has_stop:
-                stopped = self._check_stop(t_next, n + 1)
-                if stopped is not None:
-                    return stopped
+        # The shortened last step, if any (n == -1 never happens).
+        last = self.n_steps - 1 if self.last_step != h else -1
+        component: Component | None = None
+        t, n = start, 0
+        try:
+            for observer in observers:
+                observer.record(start)
+            stopped = self._check_stop(start, 0)
+            if stopped is not None:
+                return stopped
+            for n in range(self.n_steps):
+                t = start + n * h
+                if n == last:
+                    h = self.last_step
+                while next_event <= t + tolerance:
+                    e = events[event_index]
+                    component = components[e.component]
+                    component.set_value(e.port, e.value)
+                    event_index += 1
+                    next_event = events[event_index].time if event_index < len(events) else math.inf
+                if jacobi:
+                    component = None
+                    values = [getter() for getter in getters]
+                    for setter, v in zip(setters, values, strict=True):
+                        setter(v)
+                    for component, do_step in steppers:
+                        status = do_step(t, h)
+                        if status > Status.WARNING:
+                            return self._step_failed(component, status, t, n)
+                else:
+                    for component, do_step, moves in plan:
+                        for getter, setter in moves:
+                            setter(getter())
+                        status = do_step(t, h)
+                        if status > Status.WARNING:
+                            return self._step_failed(component, status, t, n)
+                t_next = start + (n + 1) * h if n != last else stop
+                for record in records:
+                    record(t_next)
+                for observer in sparse:
+                    if (n + 1) % observer.every == 0:
+                        observer.record(t_next)
+                if has_stop:
+                    stopped = self._check_stop(t_next, n + 1)
+                    if stopped is not None:
+                        return stopped
+        except ComponentError as exc:
+            # A step, an event or a transfer (getter or setter) failed: the run ends here and
+            # what was recorded so far stays valid.
+            return self._failed(self._culprit(exc, component), exc.status, str(exc), t, n)
+        except Exception as exc:  # a plug-in's bug ends the trial, not the sweep
+            culprit = self._culprit(exc, component)
+            return self._failed(culprit, Status.ERROR, f"{type(exc).__name__}: {exc}", t, n)
         return RunResult(Status.OK, self.stop, "stop time", steps=self.n_steps)
+
+    def _culprit(self, exc: Exception, component: Component | None) -> str:
+        named = getattr(exc, "component", "")
+        if named in self.components:
+            return named
+        return component.name if component is not None else "transfer"
+
+    def _step_failed(self, component: Component, status: Status, t: float, n: int) -> RunResult:
+        if component.terminated:
+            # The component ended the simulation (fmi2Terminated): a normal end at the last
+            # communication point every component completed.
+            return RunResult(
+                Status.OK,
+                t,
+                f"{component.name} terminated the simulation",
+                message=getattr(component, "message", ""),
+                steps=n,
+            )
+        message = getattr(component, "message", "") or (
+            f"do_step returned {Status(status).name.lower()}"
+        )
+        return self._failed(component.name, Status(status), message, t, n)
 
     def _check_stop(self, t: float, steps: int) -> RunResult | None:
         for label, getter in self._stop_getters:
@@ -434,16 +636,15 @@ class Master:
     def _failed_initialization(self, status: Status, message: str) -> RunResult:
         return RunResult(status, self.start, "initialization failed", message=message)
 
-    def _failed(
-        self, component: Component, status: Status, message: str, t: float, n: int
-    ) -> RunResult:
+    def _failed(self, name: str, status: Status, message: str, t: float, n: int) -> RunResult:
+        # The reason names no time: RunResult.time carries it, and reports print it once.
         return RunResult(
             status,
             t,
-            f"{component.name} failed at t = {t:g} s",
-            message=f"{component.name}: {message}",
+            f"{name} failed",
+            message=f"{name}: {message}",
             steps=n,
-            failed_component=component.name,
+            failed_component=name,
         )
 
     def reset(self) -> None:
@@ -528,3 +729,52 @@ def _topological(names: list[str], edges: set[tuple[str, str]]) -> list[str]:
                 if indegree[d] == 0:
                     ready.append(d)
     return order
+
+
+def _check_units(where: str, source: str, sinfo: PortInfo, target: str, dinfo: PortInfo) -> None:
+    """Declared units must agree; a missing one is accepted with a warning naming the port."""
+    if sinfo.unit and dinfo.unit and sinfo.unit != dinfo.unit:
+        raise HarnessError(
+            f"{where}: unit {sinfo.unit!r} of {source} differs from unit {dinfo.unit!r} of "
+            f"{target}; connected Real ports must declare the same unit (or none)"
+        )
+    if bool(sinfo.unit) != bool(dinfo.unit):
+        missing, other, unit = (
+            (source, target, dinfo.unit) if not sinfo.unit else (target, source, sinfo.unit)
+        )
+        log.warning(
+            "%s: %s declares no unit; taken as %r, the unit of %s", where, missing, unit, other
+        )
+
+
+_TYPE_NEEDS = {
+    PortType.REAL: "a number",
+    PortType.INTEGER: "a whole number",
+    PortType.BOOLEAN: "true or false",
+    PortType.STRING: "a string",
+}
+
+
+def _checked_value(what: str, port: PortInfo, value: Any) -> Any:
+    """``value`` converted to the type of ``port``, or a one-line error naming both."""
+    t = port.type
+    ok: Any = None
+    if t is PortType.REAL:
+        if isinstance(value, int | float) and not isinstance(value, bool):
+            ok = float(value)
+    elif t is PortType.INTEGER:
+        if isinstance(value, int) and not isinstance(value, bool):
+            ok = value
+        elif isinstance(value, float) and value.is_integer():
+            ok = int(value)
+    elif t is PortType.BOOLEAN:
+        if isinstance(value, bool):
+            ok = value
+    elif isinstance(value, str):
+        ok = value
+    if ok is None:
+        raise HarnessError(
+            f"{what} = {value!r}: {port.name} is a {t.value} {port.causality.value}, "
+            f"it takes {_TYPE_NEEDS[t]}"
+        )
+    return ok

@@ -2,11 +2,13 @@
 
 A spec is an FMI 2.0 ``modelDescription.xml`` read with :func:`fmpy.read_model_description`.
 A component of a kind must have every port of the spec with the same causality, type and
-unit; it may have more ports.
+unit; it may have more ports. A Real port that declares no unit at all (pythonfmu writes
+none) is accepted with a warning naming it, the same rule as for connections.
 """
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -15,6 +17,8 @@ from fmpy import read_model_description
 
 from harness.component import Causality, PortInfo, PortType
 from harness.errors import HarnessError
+
+log = logging.getLogger(__name__)
 
 SPEC_DIR = Path(__file__).resolve().parent.parent / "fmu_specs"
 KINDS = ("platform", "plant", "sensors", "controller")
@@ -75,7 +79,15 @@ def check_ports(component_name: str, ports: dict[str, PortInfo], kind: str) -> N
                 f"component {component_name!r} port {sp.name!r} is {port.type.value}, "
                 f"{where} requires {sp.type}"
             )
-        if port.type is PortType.REAL and port.unit != sp.unit:
+        if port.type is PortType.REAL and sp.unit and not port.unit:
+            log.warning(
+                "component %r port %r declares no unit; taken as %r, the unit %s requires",
+                component_name,
+                sp.name,
+                sp.unit,
+                where,
+            )
+        elif port.type is PortType.REAL and port.unit != sp.unit:
             raise HarnessError(
                 f"component {component_name!r} port {sp.name!r} has unit {port.unit or '-'!r}, "
                 f"{where} requires {sp.unit or '-'!r}"

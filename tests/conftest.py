@@ -9,6 +9,9 @@ Fixtures (all session-scoped: every FMU is built once per test run):
   ``raising`` (each script documents its exact behaviour).
 * ``status_fmu``: a C FMU whose doStep returns a chosen FMI status (``fmu_sources/status.c``),
   compiled with the host C compiler; tests using it are skipped without one.
+* ``c_fmus``: dict name -> path of the C FMUs of ``fmu_sources/<name>.c`` (``stair``,
+  ``feedthrough``, ``csource``, ``clag``, ``cgain``; see :mod:`c_fmus`), compiled with the host
+  C compiler; tests using them are skipped without one.
 * ``hold_fmu``: the built-in ``hold`` controller exported with :mod:`harness.export`.
 * ``probe_fmu``: the test controller ``fmu_sources/probe_controller.py`` exported as
   ``probe_controller:ProbeController`` (shipped inside the FMU).
@@ -145,6 +148,16 @@ def status_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
         zf.writestr("modelDescription.xml", _STATUS_MODEL_DESCRIPTION)
         zf.write(library, f"binaries/{fmpy.platform}/{library.name}")
     return fmu
+
+
+@pytest.fixture(scope="session")
+def c_fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    from c_fmus import C_FMUS, build_c_fmu, c_compiler
+
+    if c_compiler() is None:
+        pytest.skip("no C compiler to build the C test FMUs")
+    dest = tmp_path_factory.mktemp("c-fmus")
+    return {name: build_c_fmu(name, dest) for name in C_FMUS}
 
 
 @pytest.fixture(scope="session")

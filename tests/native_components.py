@@ -12,7 +12,8 @@ class Lag(Component):
     ports = (
         Port("u", "input"),
         Port("y", "output"),
-        Port("k", "parameter", start=1.0),
+        # read at every step, so an event may change it during the run
+        Port("k", "parameter", start=1.0, variability="tunable"),
         Port("a", "parameter", start=0.5),
         Port("y0", "parameter", start=0.0),
     )
@@ -30,7 +31,11 @@ class Gain(Component):
     """y = k u (direct feedthrough)."""
 
     direct_feedthrough = True
-    ports = (Port("u", "input"), Port("y", "output"), Port("k", "parameter", start=1.0))
+    ports = (
+        Port("u", "input"),
+        Port("y", "output"),
+        Port("k", "parameter", start=1.0, variability="tunable"),
+    )
 
     def do_step(self, t: float, h: float) -> Status:
         self.values[1] = self.values[2] * self.values[0]

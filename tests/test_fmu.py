@@ -292,16 +292,42 @@ def test_python_exception_in_the_fmu_is_fatal_not_a_crash(fmu_files):
     comp.terminate()
 
 
-def test_master_reports_the_failing_fmu(fmu_files):
+def test_master_reports_the_failing_fmu(status_fmu):
+    # A discard without fmi2Terminated is a failure of the FMU.
     m = Master(step=0.01, stop=0.1)
-    comp = m.add(FMUComponent(fmu_files["failing"], name="bad"))
+    comp = m.add(FMUComponent(status_fmu, name="bad"))
     m.set("bad.fail_at", 0.05)
+    m.set("bad.status", 2)
     result = m.run()
     assert result.status is Status.DISCARD
     assert result.failed_component == "bad"
-    assert result.message == "bad: failing on purpose at t=0.05"
+    assert result.message == "bad: step at t=0.05 returns status 2"
     assert result.steps == 5
     comp.terminate()
+
+
+def test_a_pythonfmu_step_returning_false_ends_the_run_like_fmpy(fmu_files):
+    # pythonfmu turns do_step -> False into fmi2Discard with fmi2Terminated = true: FMPy's
+    # simulate_fmu ends there cleanly, and so does the master, keeping the FMU's message.
+    from fmpy import simulate_fmu
+
+    m = Master(step=0.01, stop=0.1)
+    comp = m.add(FMUComponent(fmu_files["failing"], name="bad"))
+    m.set("bad.fail_at", 0.05)
+    obs = m.observe(["bad.y"])
+    result = m.run()
+    comp.terminate()
+    assert result.ok and result.status is Status.OK
+    assert result.reason == "bad terminated the simulation"
+    assert result.message == "failing on purpose at t=0.05"
+    assert (result.time, result.steps, result.failed_component) == (pytest.approx(0.05), 5, "")
+    peer = simulate_fmu(
+        str(fmu_files["failing"]), stop_time=0.1, output_interval=0.01,
+        start_values={"fail_at": 0.05},
+    )  # fmt: skip
+    df = obs.to_dataframe()
+    assert df["time"].iloc[-1] == pytest.approx(peer["time"][-1])
+    np.testing.assert_array_equal(df["bad.y"], peer["y"][: len(df)])
 
 
 @pytest.mark.parametrize(

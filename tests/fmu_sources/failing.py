@@ -2,8 +2,8 @@
 
 ``y`` counts the steps done. A step that starts at or after ``fail_at`` (s) logs
 "failing on purpose at t=<t>" with status error and returns False, which pythonfmu 0.7
-turns into fmi2Discard (a pythonfmu slave cannot return fmi2Error from doStep; the C FMU
-``status.c`` covers that status).
+turns into fmi2Discard with fmi2Terminated = true, i.e. the FMU ends the simulation (a
+pythonfmu slave cannot return fmi2Error from doStep; the C FMU ``status.c`` covers that).
 """
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
