@@ -6,6 +6,7 @@ Schema::
     start = 0.0            # s
     stop = 2.0             # s
     step = 0.001           # communication step, s; must divide stop - start
+    shorten_last_step = false    # true: a step that does not divide it ends with a shorter one
     algorithm = "gauss-seidel"   # or "jacobi"
     stop_when = ["plant.fallen"] # optional Boolean outputs that end the run early
 
@@ -14,15 +15,16 @@ Schema::
     fmu = "models/lag.fmu"        # relative to this file; or: class = "package.module:Class"
                                   # or a registered controller: class = "ankle-pd"
     kind = "controller"           # optional: check against fmu_specs/<kind>.xml
-    parameters = { k = 2.0 }      # start values of parameters (and free inputs)
+    parameters = { k = 2.0 }      # start values of parameters, free inputs and outputs
+                                  # with initial="exact"; checked against the port's type
     options = { }                 # constructor keyword arguments (class components only)
 
     [[connection]]
     from = "src.y"
     to = "lag.u"
 
-    [[event]]                     # optional scenario events
-    time = 1.0
+    [[event]]                     # optional scenario events, at a communication point
+    time = 1.0                    # start <= time < stop; after start: inputs, tunable parameters
     variable = "lag.k"
     value = 3.0
 
@@ -42,7 +44,7 @@ from harness.errors import HarnessError
 from harness.master import ALGORITHMS, Master
 
 _TOP_KEYS = {"experiment", "component", "connection", "event", "output"}
-_EXPERIMENT_KEYS = {"start", "stop", "step", "algorithm", "stop_when"}
+_EXPERIMENT_KEYS = {"start", "stop", "step", "algorithm", "stop_when", "shorten_last_step"}
 _COMPONENT_KEYS = {"name", "fmu", "class", "kind", "parameters", "options"}
 
 
@@ -138,11 +140,15 @@ def load_system(path: str | Path) -> tuple[Master, list[str]]:
         raise HarnessError(
             f"[experiment] algorithm = {algorithm!r}; allowed: {', '.join(ALGORITHMS)}"
         )
+    shorten = experiment.get("shorten_last_step", False)
+    if not isinstance(shorten, bool):
+        raise HarnessError(f"[experiment] shorten_last_step = {shorten!r} must be true or false")
     master = Master(
         step=_number(experiment, "step", "[experiment]"),
         start=_number(experiment, "start", "[experiment]", 0.0),
         stop=_number(experiment, "stop", "[experiment]"),
         algorithm=algorithm,
+        shorten_last_step=shorten,
     )
     components = data.get("component", [])
     if not isinstance(components, list) or not components:
