@@ -1,24 +1,37 @@
-"""Per-step cost of the co-simulation master, against bare loops and libcosimpy.
+"""Per-step cost of the co-simulation master, like for like against bare loops and libcosimpy.
 
 One system, a chain ``src.y -> lag.u``, ``lag.y -> gain.u`` (a sine source, a discrete lag, a
-static gain: the test FMUs of ``tests/fmu_sources``, built here with pythonfmu), stepped
-with h = 1 ms in five ways:
+static gain), stepped with the Jacobi scheme (every component reads the outputs of t, then
+all step), the scheme of libcosim's fixed-step algorithm, so that every variant does the same
+work: three ``doStep``, two reads and two writes of one Real per step, in the same order.
 
-* ``master-native``: :class:`harness.master.Master` with native components of the same
-  behaviour (what the master costs when the components cost almost nothing);
-* ``bare-native``: a hand-written loop over the same native components;
-* ``master-fmu`` (gauss-seidel and jacobi): the master with the three FMUs as
-  :class:`harness.fmu.FMUComponent`;
-* ``bare-fmpy``: a hand-written loop over the same FMUs with FMPy's ``FMU2Slave`` API
-  (``getReal``/``setReal``/``doStep``): what a user writes without a master;
-* ``bare-ctypes``: the same loop calling the FMI functions directly with preallocated
-  buffers: the floor, the FMU's own cost;
-* ``libcosimpy``: libcosim (fixed-step, its own FMI loader) on the same FMU files.
+The FMUs are the compiled C FMUs of ``tests/fmu_sources`` (``csource``, ``clag``, ``cgain``),
+built here with the tests' own toolchain (``tests/c_fmus.py``: the host C compiler and FMPy's
+FMI headers). Compiled FMUs cost a fraction of a microsecond per call and take no GIL, so the
+rows measure the masters, not the FMUs (pythonfmu FMUs would add 7-9 us per step and the GIL
+hand-offs would penalise libcosim's worker threads).
 
-Every variant does the same FMI work per step: three ``doStep``, two reads and two writes
-of one Real. Each is run ``--repeat`` times; the best run gives the per-step time (the least
-disturbed by the machine), the median is reported too. Results are printed as ratios and
-written to a CSV (``--out``, default ``results/benchmarks/master_overhead.csv``).
+Variants (``observer``: the three outputs recorded at every step, or none):
+
+* ``bare-ctypes``: a hand-written Jacobi loop calling the FMI functions directly with
+  preallocated buffers: the floor, the FMUs' own cost;
+* ``bare-fmpy``: the same loop with FMPy's ``FMU2Slave`` API (what a user writes without a
+  master);
+* ``master jacobi`` / ``master jacobi + observer``: :class:`harness.master.Master` with the
+  FMUs as :class:`harness.fmu.FMUComponent`, without and with an :class:`Observer` of the
+  three outputs;
+* ``master gauss-seidel``: the master's default scheme (a different delay on the chain: not
+  like for like, listed for reference);
+* ``libcosimpy`` / ``libcosimpy + observer``: libcosim's fixed-step Jacobi on the same files,
+  without an observer and with its time-series observer on the three outputs;
+* ``bare-native`` / ``master-native``: the same chain as native components (what the master
+  costs when the components cost almost nothing; Gauss-Seidel).
+
+The step is h = 2**-9 s (about 2 ms), so that t is exact both in the master (``start + n h``) and in
+libcosim (integer nanoseconds): every Jacobi variant then ends with the same ``gain.y`` bit
+for bit, which is checked. Each variant is run ``--repeat`` times; the best run gives the
+per-step time (the least disturbed by the machine), the median is reported too. Results are
+printed and written to a CSV (``--out``, default ``results/benchmarks/master_overhead.csv``).
 
 Usage::
 
@@ -42,8 +55,8 @@ from pathlib import Path
 import pandas as pd
 
 ROOT = Path(__file__).resolve().parent.parent
-SOURCES = ROOT / "tests" / "fmu_sources"
-H = 1e-3
+# 2**-9 s = 1953125 ns: exact in binary and in libcosim's integer nanoseconds.
+H = 2.0**-9
 
 # Parameters of the chain (start values of the FMUs are overridden with these).
 AMPLITUDE, FREQUENCY = 1.0, 2.0
@@ -55,15 +68,11 @@ GAIN_K = -3.0
 
 
 def build_fmus(folder: Path) -> dict[str, Path]:
-    from harness.export import build_fmu, patch_model_description
+    """The C FMUs of the tests, compiled by the tests' own helper."""
+    sys.path.insert(0, str(ROOT / "tests"))
+    from c_fmus import build_c_fmu
 
-    deps = {"source": {"y": []}, "lag": {"y": []}, "gain": {"y": ["u"]}}
-    paths = {}
-    for name, dependencies in deps.items():
-        built = build_fmu(SOURCES / f"{name}.py", folder / f"build-{name}")
-        patch_model_description(built, dependencies=dependencies)
-        paths[name] = built.replace(folder / f"{name}.fmu")
-    return paths
+    return {kind: build_c_fmu(kind, folder) for kind in ("csource", "clag", "cgain")}
 
 
 # ---- native components of the same behaviour ----------------------------------------------
@@ -123,7 +132,9 @@ PARAMETERS = {
 # ---- variants: each returns (seconds per step, final gain.y) ------------------------------
 
 
-def run_master(components: list, steps: int, algorithm: str) -> tuple[float, float]:
+def run_master(
+    components: list, steps: int, algorithm: str, observe: bool = False
+) -> tuple[float, float]:
     from harness.master import Master
 
     m = Master(step=H, stop=steps * H, algorithm=algorithm)
@@ -133,6 +144,8 @@ def run_master(components: list, steps: int, algorithm: str) -> tuple[float, flo
     m.connect("lag.y", "gain.u")
     for name, value in PARAMETERS.items():
         m.set(name, value)
+    if observe:
+        m.observe(["src.y", "lag.y", "gain.y"])
     m.initialize()  # not timed: instantiation and initialisation
     t0 = time.perf_counter()
     result = m.run()
@@ -148,17 +161,19 @@ def master_native(steps: int, paths: dict[str, Path]) -> tuple[float, float]:
     return run_master([Source("src"), Lag("lag"), Gain("gain")], steps, "gauss-seidel")
 
 
-def master_fmu(algorithm: str) -> Callable[[int, dict[str, Path]], tuple[float, float]]:
+def master_fmu(
+    algorithm: str, observe: bool = False
+) -> Callable[[int, dict[str, Path]], tuple[float, float]]:
     def run(steps: int, paths: dict[str, Path]) -> tuple[float, float]:
         from harness.fmu import FMUComponent
 
         comps = [FMUComponent(paths[kind], name=name) for name, kind in _NAMES.items()]
-        return run_master(comps, steps, algorithm)
+        return run_master(comps, steps, algorithm, observe)
 
     return run
 
 
-_NAMES = {"src": "source", "lag": "lag", "gain": "gain"}
+_NAMES = {"src": "csource", "lag": "clag", "gain": "cgain"}
 
 
 def bare_native(steps: int, paths: dict[str, Path]) -> tuple[float, float]:
@@ -225,10 +240,11 @@ def bare_fmpy(steps: int, paths: dict[str, Path]) -> tuple[float, float]:
     t0 = time.perf_counter()
     for n in range(steps):
         t = n * H
+        a, b = src.getReal(src_y), lag.getReal(lag_y)  # Jacobi: the outputs of t first
+        lag.setReal(lag_u, a)
+        gain.setReal(gain_u, b)
         src.doStep(t, H)
-        lag.setReal(lag_u, src.getReal(src_y))
         lag.doStep(t, H)
-        gain.setReal(gain_u, lag.getReal(lag_y))
         gain.doStep(t, H)
     elapsed = time.perf_counter() - t0
     y = gain.getReal([vrs["gain"]["y"]])[0]
@@ -268,12 +284,12 @@ def bare_ctypes(steps: int, paths: dict[str, Path]) -> tuple[float, float]:
     t0 = time.perf_counter()
     for n in range(steps):
         t = double(n * H)
-        step_s(hs, t, dh, 1)
-        get_s(hs, src_y, n1, buf_a)
-        set_l(hl, lag_u, n1, buf_a)
-        step_l(hl, t, dh, 1)
+        get_s(hs, src_y, n1, buf_a)  # Jacobi: the outputs of t first
         get_l(hl, lag_y, n1, buf_b)
+        set_l(hl, lag_u, n1, buf_a)
         set_g(hg, gain_u, n1, buf_b)
+        step_s(hs, t, dh, 1)
+        step_l(hl, t, dh, 1)
         step_g(hg, t, dh, 1)
     elapsed = time.perf_counter() - t0
     y = slaves["gain"].getReal([vrs["gain"]["y"]])[0]
@@ -281,60 +297,74 @@ def bare_ctypes(steps: int, paths: dict[str, Path]) -> tuple[float, float]:
     return elapsed / steps, y
 
 
-def libcosim(steps: int, paths: dict[str, Path]) -> tuple[float, float]:
-    from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-    from libcosimpy.CosimObserver import CosimObserver
-    from libcosimpy.CosimSlave import CosimLocalSlave
+def libcosim(observe: bool) -> Callable[[int, dict[str, Path]], tuple[float, float]]:
+    def run(steps: int, paths: dict[str, Path]) -> tuple[float, float]:
+        from libcosimpy.CosimEnums import CosimVariableType
+        from libcosimpy.CosimExecution import CosimExecution
+        from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+        from libcosimpy.CosimObserver import CosimObserver
+        from libcosimpy.CosimSlave import CosimLocalSlave
 
-    log_output_level(CosimLogLevel.ERROR)
-    execution = CosimExecution.from_step_size(step_size=round(H * 1e9))  # nanoseconds
-    index = {}
-    for name, kind in _NAMES.items():
-        index[name] = execution.add_local_slave(
-            CosimLocalSlave(fmu_path=str(paths[kind]), instance_name=name)
-        )
-    refs = {
-        name: {v.name.decode(): v.reference for v in execution.slave_variables(i)}
-        for name, i in index.items()
-    }
-    for variable, value in PARAMETERS.items():
-        name, port = variable.split(".")
-        execution.real_initial_value(index[name], refs[name][port], value)
-    execution.connect_real_variables(index["src"], refs["src"]["y"], index["lag"], refs["lag"]["u"])
-    execution.connect_real_variables(
-        index["lag"], refs["lag"]["y"], index["gain"], refs["gain"]["u"]
-    )
-    observer = CosimObserver.create_last_value()
-    execution.add_observer(observer)
-    # The first step instantiates and initialises the FMUs: not timed, but counted, so that
-    # the run has as many steps as the others and ends with a comparable value.
-    if not execution.step(1):
-        raise RuntimeError("libcosim could not take the first step")
-    rest = max(steps - 1, 1)
-    t0 = time.perf_counter()
-    ok = execution.step(rest)
-    elapsed = time.perf_counter() - t0
-    if not ok:
-        raise RuntimeError(f"libcosim stepping failed (status {execution.status()})")
-    y = observer.last_real_values(index["gain"], [refs["gain"]["y"]])[0]
-    return elapsed / rest, y
+        log_output_level(CosimLogLevel.ERROR)
+        execution = CosimExecution.from_step_size(step_size=round(H * 1e9))  # nanoseconds
+        index = {}
+        for name, kind in _NAMES.items():
+            index[name] = execution.add_local_slave(
+                CosimLocalSlave(fmu_path=str(paths[kind]), instance_name=name)
+            )
+        refs = {
+            name: {v.name.decode(): v.reference for v in execution.slave_variables(i)}
+            for name, i in index.items()
+        }
+        for variable, value in PARAMETERS.items():
+            name, port = variable.split(".")
+            execution.real_initial_value(index[name], refs[name][port], value)
+        src, lag, gain = index["src"], index["lag"], index["gain"]
+        execution.connect_real_variables(src, refs["src"]["y"], lag, refs["lag"]["u"])
+        execution.connect_real_variables(lag, refs["lag"]["y"], gain, refs["gain"]["u"])
+        series = None
+        if observe:
+            series = CosimObserver.create_time_series()
+            execution.add_observer(series)
+            for name in _NAMES:
+                series.start_time_series(index[name], refs[name]["y"], CosimVariableType.REAL)
+        # The first step instantiates and initialises the FMUs: not timed, but counted, so
+        # that the run has as many steps as the others and ends with the same value.
+        if not execution.step(1):
+            raise RuntimeError("libcosim could not take the first step")
+        rest = max(steps - 1, 1)
+        t0 = time.perf_counter()
+        ok = execution.step(rest)
+        elapsed = time.perf_counter() - t0
+        if not ok:
+            raise RuntimeError(f"libcosim stepping failed (status {execution.status()})")
+        y = math.nan  # without an observer libcosim gives no value back
+        if series is not None:
+            samples = series.time_series_real_samples(
+                gain, refs["gain"]["y"], from_step=1 + rest, sample_count=1
+            )
+            y = samples[2][0]
+        return elapsed / rest, y
+
+    return run
 
 
 VARIANTS: dict[str, Callable[[int, dict[str, Path]], tuple[float, float]]] = {
-    "bare-native": bare_native,
-    "master-native": master_native,
     "bare-ctypes": bare_ctypes,
     "bare-fmpy": bare_fmpy,
-    "master-fmu gauss-seidel": master_fmu("gauss-seidel"),
-    "master-fmu jacobi": master_fmu("jacobi"),
-    "libcosimpy": libcosim,
+    "master jacobi": master_fmu("jacobi"),
+    "master jacobi + observer": master_fmu("jacobi", observe=True),
+    "master gauss-seidel": master_fmu("gauss-seidel"),
+    "libcosimpy": libcosim(observe=False),
+    "libcosimpy + observer": libcosim(observe=True),
+    "bare-native": bare_native,
+    "master-native": master_native,
 }
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--steps", type=int, default=20000, help="steps per run (h = 1 ms)")
+    parser.add_argument("--steps", type=int, default=20000, help="steps per run (h = 2**-9 s)")
     parser.add_argument("--repeat", type=int, default=5, help="runs per variant (best counts)")
     parser.add_argument(
         "--out",
@@ -377,8 +407,8 @@ def main(argv: list[str] | None = None) -> int:
     def ratio(a: str, b: str) -> float:
         return float(best.get(a, math.nan) / best.get(b, math.nan))
 
-    table["ratio_to_bare_fmpy"] = best / best.get("bare-fmpy", math.nan)
-    table["ratio_to_libcosimpy"] = best / best.get("libcosimpy", math.nan)
+    table["ratio_to_bare_ctypes"] = best / best.get("bare-ctypes", math.nan)
+    table["ratio_to_libcosimpy_observer"] = best / best.get("libcosimpy + observer", math.nan)
     table["python"] = platform.python_version()
     table["machine"] = platform.machine()
     args.out.parent.mkdir(parents=True, exist_ok=True)
@@ -386,14 +416,26 @@ def main(argv: list[str] | None = None) -> int:
 
     with pd.option_context("display.width", 120, "display.float_format", "{:.3f}".format):
         print(table[["best_us_per_step", "median_us_per_step", "final_gain_y"]])
-    gs = "master-fmu gauss-seidel"
+    # Like for like, every Jacobi variant that returns a value ends at the same gain.y.
+    jacobi = ["bare-ctypes", "bare-fmpy", "master jacobi", "master jacobi + observer"]
+    jacobi.append("libcosimpy + observer")
+    finals = {v: table["final_gain_y"].get(v, math.nan) for v in jacobi}
+    same = len({float(y) for y in finals.values() if not math.isnan(y)}) == 1
     print()
-    print(f"master (FMUs) / bare FMPy loop     : {ratio(gs, 'bare-fmpy'):.2f}  (goal <= 1.5)")
-    print(f"master (FMUs) / libcosimpy         : {ratio(gs, 'libcosimpy'):.2f}  (goal < 1)")
-    print(f"master (FMUs) / bare ctypes floor  : {ratio(gs, 'bare-ctypes'):.2f}")
-    print(f"master (native) / bare native loop : {ratio('master-native', 'bare-native'):.2f}")
-    overhead = best.get(gs, math.nan) - best.get("bare-ctypes", math.nan)
-    print(f"master's own time per step (FMUs, minus the FMI calls): {overhead:.2f} us")
+    print(f"Jacobi variants end with the same gain.y bit for bit: {'yes' if same else finals}")
+    jo, lo = "master jacobi + observer", "libcosimpy + observer"
+    mj = "master jacobi"
+    lines = [
+        ("master jacobi + observer / libcosimpy + observer", ratio(jo, lo), "  (goal <= 1)"),
+        ("master jacobi / libcosimpy (no observers)", ratio(mj, "libcosimpy"), ""),
+        ("master jacobi / bare ctypes floor", ratio(mj, "bare-ctypes"), "  (goal <= 2)"),
+        ("master jacobi / bare FMPy loop", ratio(mj, "bare-fmpy"), ""),
+        ("master (native) / bare native loop", ratio("master-native", "bare-native"), ""),
+    ]
+    for label, value, goal in lines:
+        print(f"{label:<49}: {value:.2f}{goal}")
+    overhead = best.get("master jacobi", math.nan) - best.get("bare-ctypes", math.nan)
+    print(f"master's own time per step (minus the FMI calls): {overhead:.2f} us")
     print(f"written to {args.out}")
     return 0
 
