@@ -106,6 +106,7 @@ _ZERO = {PortType.REAL: 0.0, PortType.INTEGER: 0, PortType.BOOLEAN: False, PortT
 # fmi2GetReal of one value). The arguments must therefore have exactly the C types.
 _RAW = ctypes.CFUNCTYPE(ctypes.c_int)
 _c_double = ctypes.c_double
+_OK = Status.OK
 
 
 def _raw(function: Any) -> Any:
@@ -609,6 +610,54 @@ class FMUComponent(Component):
 
         return set_mixed
 
+    def make_transfer(
+        self, names: Sequence[str], target: Component, target_names: Sequence[str]
+    ) -> tuple[Callable[[], None], Callable[..., None]] | None:
+        """``(fetch, store)`` moving ``names`` into ``target_names`` of FMU ``target``.
+
+        Both calls go through one ctypes buffer the two share, so that a value crosses from
+        one FMU to the other without becoming a Python object (half the cost of a getter
+        and a setter). ``fetch`` reads this FMU's outputs into the buffer, ``store`` (which
+        ignores its argument, so that it stands where a setter stands) writes the buffer to
+        the target: fetching every transfer before storing any is the Jacobi scheme. None
+        when the target is not an FMU or the ports are not of one numeric or Boolean type.
+        """
+        if not isinstance(target, FMUComponent) or not names:
+            return None
+        sources = [self.port(n) for n in names]
+        targets = [target._settable(n) for n in target_names]
+        types = {p.type for p in sources} | {p.type for p in targets}
+        if len(types) != 1 or PortType.STRING in types:
+            return None
+        ptype = types.pop()
+        n = len(names)
+        buf = (_CTYPES[ptype] * n)()
+        size = ctypes.c_size_t(n)
+        src_vrs = (ctypes.c_uint * n)(*(p.value_reference for p in sources))
+        dst_vrs = (ctypes.c_uint * n)(*(p.value_reference for p in targets))
+        gname, sname = _GETTERS[ptype], _SETTERS[ptype]
+        get = _raw(getattr(self._load().dll, gname))
+        put = _raw(getattr(target._load().dll, sname))
+        source = self
+
+        def fetch() -> None:
+            h = source._handle
+            if h is None:
+                raise source._not_instantiated()
+            status = get(h, src_vrs, size, buf)
+            if status:
+                source._check(gname, status)
+
+        def store(_: Any = None) -> None:
+            h = target._handle
+            if h is None:
+                raise target._not_instantiated()
+            status = put(h, dst_vrs, size, buf)
+            if status:
+                target._check(sname, status)
+
+        return fetch, store
+
     # ---- status handling ------------------------------------------------------------------
     def _on_log(self, status: int, category: str, text: str) -> None:
         self.messages.append((status, category, text))
@@ -783,7 +832,7 @@ class FMUComponent(Component):
             return Status.ERROR
         if status == 0:
             self.time = t + h
-            return Status.OK
+            return _OK
         st = self._status("fmi2DoStep", status)
         if st is Status.WARNING:
             self.time = t + h

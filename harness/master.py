@@ -103,10 +103,17 @@ class RunResult:
 
 @dataclass
 class _Transfer:
-    """Values moved from one source component to one target component, as one batch."""
+    """Values moved from one source component to one target component, as one batch.
+
+    ``getter``/``setter`` move the values as Python lists (initialisation compares them);
+    ``fetch``/``store`` are what a step calls, ``store(fetch())``: the same pair, or for two
+    FMUs a fetch into a buffer they share and a store from it (no Python objects between).
+    """
 
     getter: Callable[[], list[Any]]
     setter: Callable[[Sequence[Any]], None]
+    fetch: Callable[[], Any]
+    store: Callable[..., None]
 
 
 @dataclass
@@ -362,12 +369,13 @@ class Master:
             # Sources that step earlier first: their values are the newest (t + h).
             for source in sorted(by_source, key=position.__getitem__):
                 group = by_source[source]
-                stage.transfers.append(
-                    _Transfer(
-                        self.components[source].make_getter([c.source_port for c in group]),
-                        stage.component.make_setter([c.target_port for c in group]),
-                    )
-                )
+                src = self.components[source]
+                outputs, inputs = [c.source_port for c in group], [c.target_port for c in group]
+                getter, setter = src.make_getter(outputs), stage.component.make_setter(inputs)
+                make_transfer = getattr(src, "make_transfer", None)
+                pair = make_transfer(outputs, stage.component, inputs) if make_transfer else None
+                fetch, store = pair if pair is not None else (getter, setter)
+                stage.transfers.append(_Transfer(getter, setter, fetch, store))
             stages.append(stage)
         return stages
 
@@ -543,12 +551,16 @@ class Master:
         # What each step does, looked up once. Jacobi: every transfer reads the values of t
         # first (one flat list), then every component steps.
         plan = [
-            (st.component, st.component.do_step, [(tr.getter, tr.setter) for tr in st.transfers])
+            (st.component, st.component.do_step, [(tr.fetch, tr.store) for tr in st.transfers])
             for st in stages
         ]
         steppers = [(component, do_step) for component, do_step, _ in plan]
-        getters = [tr.getter for st in stages for tr in st.transfers]
-        setters = [tr.setter for st in stages for tr in st.transfers]
+        getters = [tr.fetch for st in stages for tr in st.transfers]
+        setters = [tr.store for st in stages for tr in st.transfers]
+        buffered = all(
+            tr.fetch is not tr.getter for st in stages for tr in st.transfers
+        )  # every fetch fills a buffer and returns nothing
+        warning = int(Status.WARNING)
         records = [o.record for o in recording]
         # The shortened last step, if any (n == -1 never happens).
         last = self.n_steps - 1 if self.last_step != h else -1
@@ -572,19 +584,25 @@ class Master:
                     next_event = events[event_index].time if event_index < len(events) else math.inf
                 if jacobi:
                     component = None
-                    values = [getter() for getter in getters]
-                    for setter, v in zip(setters, values, strict=True):
-                        setter(v)
+                    if buffered:  # FMU to FMU: fetch into the shared buffers, then store
+                        for fetch in getters:
+                            fetch()
+                        for store in setters:
+                            store()
+                    else:
+                        values = [getter() for getter in getters]
+                        for setter, v in zip(setters, values, strict=True):
+                            setter(v)
                     for component, do_step in steppers:
                         status = do_step(t, h)
-                        if status > Status.WARNING:
+                        if status > warning:
                             return self._step_failed(component, status, t, n)
                 else:
                     for component, do_step, moves in plan:
                         for getter, setter in moves:
                             setter(getter())
                         status = do_step(t, h)
-                        if status > Status.WARNING:
+                        if status > warning:
                             return self._step_failed(component, status, t, n)
                 t_next = start + (n + 1) * h if n != last else stop
                 for record in records:

@@ -60,11 +60,30 @@ class Observer:
         getters = self._getters
         rows = self.rows
         append = rows.append
+        # Unrolled for the usual counts: one tuple built in one expression per step.
         if len(getters) == 4:  # a trial: platform, plant, sensors, controller
             g0, g1, g2, g3 = getters
 
             def record(t: float) -> None:
                 append((t, *g0(), *g1(), *g2(), *g3()))
+
+        elif len(getters) == 3:
+            g0, g1, g2 = getters
+
+            def record(t: float) -> None:
+                append((t, *g0(), *g1(), *g2()))
+
+        elif len(getters) == 2:
+            g0, g1 = getters
+
+            def record(t: float) -> None:
+                append((t, *g0(), *g1()))
+
+        elif len(getters) == 1:
+            (g0,) = getters
+
+            def record(t: float) -> None:
+                append((t, *g0()))
 
         else:
 
