@@ -68,7 +68,7 @@ GAIN_K = -3.0
 
 
 def build_fmus(folder: Path) -> dict[str, Path]:
-    """The C FMUs of the tests, compiled by the tests' own helper."""
+    """The C FMUs of the tests, compiled by the tests' own build module (tests/c_fmus.py)."""
     sys.path.insert(0, str(ROOT / "tests"))
     from c_fmus import build_c_fmu
 
