@@ -141,7 +141,19 @@ class Controller(Component):
         self._step = h
         state = np.array(self.get(self._state_vrs), dtype=float)
         targets = self.control(t, state)
-        self._write_targets(targets)
+        if not isinstance(targets, Mapping):
+            raise ComponentError(
+                f"{type(self).__name__}.control returned a {type(targets).__name__}; it must "
+                "return a mapping of the 10 joint names to targets in rad (e.g. "
+                "controller.ik.ik_targets(o_p, o_r) or self.standing)"
+            )
+        try:
+            self._write_targets(targets)
+        except KeyError as exc:
+            raise ComponentError(
+                f"{type(self).__name__}.control returned no target for joint {exc.args[0]!r}; "
+                f"it must return one for each of {', '.join(JOINTS)}"
+            ) from None
         self.time = t + h
         return Status.OK
 

@@ -6,6 +6,8 @@ from pathlib import Path
 
 import click
 
+from harness.outputs import OutPath
+
 
 @click.command("dqn")
 @click.option(
@@ -26,7 +28,7 @@ import click
     "--out",
     default=Path("results/train/dqn"),
     show_default=True,
-    type=click.Path(path_type=Path),
+    type=OutPath(path_type=Path),
     help="Folder for curve.csv/png, checkpoint.pt, weights.pt and manifest.json.",
 )
 @click.option("--resume", is_flag=True, help="Continue the run in --out from its checkpoint.")
@@ -38,7 +40,7 @@ import click
 @click.option(
     "--table",
     default=None,
-    type=click.Path(path_type=Path),
+    type=OutPath(path_type=Path),
     help="HGP reduced action table (default: as the hgp controller finds it).",
 )
 @click.option("--episodes", default=None, type=int, help="Override the profile's episode count.")
@@ -87,6 +89,9 @@ def dqn(
         bar.n = done
         bar.refresh()
 
+    from harness.outputs import check_writable
+
+    check_writable(out, "--out")  # before hours of training, not after
     try:
         result = train_dqn(settings, seed, out, resume=resume, table=table, progress=progress)
     finally:

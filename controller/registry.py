@@ -33,8 +33,29 @@ def load_class(name: str) -> type:
         known = ", ".join(entries) or "none"
         raise HarnessError(f"unknown controller {name!r}; known controllers: {known}")
     for ep in entry_points(group=ENTRY_POINT_GROUP, name=name):
-        return ep.load()
+        origin = entries[name].origin
+        try:
+            cls = ep.load()
+        except Exception as exc:  # a plug-in that does not import: one line, not a traceback
+            raise HarnessError(
+                f"controller {name!r} (entry point {ep.value!r} of {origin}) cannot be imported: "
+                f"{type(exc).__name__}: {' '.join(str(exc).split())}"
+            ) from None
+        _check_api(name, ep.value, origin, cls)
+        return cls
     raise HarnessError(f"unknown controller {name!r}")  # pragma: no cover - raced uninstall
+
+
+def _check_api(name: str, target: str, origin: str, cls: object) -> None:
+    """A plug-in's entry point must name a component class of kind controller."""
+    from harness.component import Component
+
+    if not (isinstance(cls, type) and issubclass(cls, Component)):
+        raise HarnessError(
+            f"controller {name!r} (entry point {target!r} of {origin}) is {cls!r}, not a "
+            "controller class; the entry point must name a subclass of "
+            "controller.base.Controller (or of harness.component.Component of kind controller)"
+        )
 
 
 def describe(name: str) -> str:

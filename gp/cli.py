@@ -6,6 +6,8 @@ from pathlib import Path
 
 import click
 
+from harness.outputs import OutPath
+
 
 @click.command("hgp")
 @click.option(
@@ -25,15 +27,17 @@ import click
     "--out",
     default=Path("results/train/hgp"),
     show_default=True,
-    type=click.Path(path_type=Path),
+    type=OutPath(path_type=Path),
     help="Folder for transitions.npz, hgp_table.npz and manifest.json.",
 )
 def hgp(profile: str, seed: int, decision_interval: float | None, out: Path) -> None:
     """Collect random-action data on the plant, fit the two-layer HGP, write the reduced
     action table that the `hgp` controller loads."""
     from gp.train import get_profile, train_hgp
+    from harness.outputs import check_writable
 
     get_profile(profile)  # an unknown profile fails before any simulation starts
+    check_writable(out, "--out")  # before the data collection, not after it
     result = train_hgp(profile, seed, out, decision_interval=decision_interval)
     m = result.manifest
     click.echo(

@@ -13,6 +13,7 @@ from pathlib import Path
 import click
 
 from harness.errors import HarnessError
+from harness.outputs import OutPath
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -27,12 +28,19 @@ def cli(verbose: bool) -> None:
 
 
 @cli.command()
-@click.argument("system", type=click.Path(path_type=Path))
-@click.option("--out", required=True, type=click.Path(path_type=Path), help="Output CSV file.")
-def cosim(system: Path, out: Path) -> None:
+@click.argument("system", type=OutPath(path_type=Path))
+@click.option("--out", required=True, type=OutPath(path_type=Path), help="Output CSV file.")
+@click.option("--force", is_flag=True, help="Replace --out if it exists.")
+def cosim(system: Path, out: Path, force: bool) -> None:
     """Run the co-simulation described by a SYSTEM file (TOML) and write its variables to CSV."""
+    from harness.outputs import check_new_file
     from harness.system import run_system
 
+    if system.is_dir():
+        raise HarnessError(f"SYSTEM {str(system)!r} is a folder; give a system file (TOML)")
+    if not system.is_file():
+        raise HarnessError(f"SYSTEM {str(system)!r}: no such file; give a system file (TOML)")
+    check_new_file(out, "--out", force)
     result, written = run_system(system, out)
     click.echo(f"{written}: {result.reason} at t = {result.time:g} s after {result.steps} steps")
     if not result.ok:
@@ -66,7 +74,7 @@ def _float(text: str, name: str) -> float:
 @click.option("--my", default="5", show_default=True, help="Pitch magnitude m_y (deg).")
 @click.option(
     "--profile",
-    type=click.Path(path_type=Path),
+    type=OutPath(path_type=Path),
     default=None,
     help="CSV profile (time_s, roll_deg, pitch_deg) instead of the sinusoids.",
 )
@@ -82,17 +90,20 @@ def _float(text: str, name: str) -> float:
     "--out",
     default=Path("results/evaluate"),
     show_default=True,
-    type=click.Path(path_type=Path),
+    type=OutPath(path_type=Path),
     help="Folder for summary.csv, timeseries.csv and trial.png.",
 )
 @click.option(
     "--log",
-    type=click.Path(path_type=Path),
+    type=OutPath(path_type=Path),
     default=None,
     help="Also write the trial's MCAP log, with the 3-D scene for Foxglove (FILE.mcap).",
 )
 @click.option("--no-plot", is_flag=True, help="Do not draw trial.png.")
+@click.option("--force", is_flag=True, help="Replace the files of an earlier run in --out.")
+@click.pass_context
 def evaluate(
+    ctx: click.Context,
     controller: str,
     decision_interval: str | None,
     fx: str,
@@ -105,15 +116,19 @@ def evaluate(
     out: Path,
     log: Path | None,
     no_plot: bool,
+    force: bool,
 ) -> None:
     """Run one trial and write summary.csv (one row), timeseries.csv (every output) and
     trial.png; with --log, the MCAP log too (and the body poses in timeseries.csv)."""
     import pandas as pd
 
     from harness.io import write_csv_atomic
+    from harness.outputs import check_new_file, check_output_folder
     from harness.scenario import Scenario
     from harness.trial import check_seed, run_trial
 
+    if profile is not None:
+        _refuse_with_profile(ctx, ("fx", "fy", "mx", "my"))
     scenario = Scenario(
         fx=_float(fx, "--fx"),
         fy=_float(fy, "--fy"),
@@ -122,14 +137,17 @@ def evaluate(
         profile=str(profile) if profile is not None else None,
         duration=_float(duration, "--duration") if duration is not None else None,
     )
+    if profile is not None:
+        _check_profile_file(profile)
     check_seed(seed)
-    if out.exists() and not out.is_dir():
-        raise HarnessError(f"--out {str(out)!r} exists and is not a folder")
+    names = ["summary.csv", "timeseries.csv", *([] if no_plot else ["trial.png"])]
+    check_output_folder(out, "--out", force, names)
+    if log is not None:
+        check_new_file(log, "--log", force, (".mcap",))
     from harness.sweep_cli import controller_with_options
 
     controller = controller_with_options(controller, decision_interval)
     if log is not None:
-        _check_log_path(log)
         from harness.poses import run_pose_trial
 
         result = run_pose_trial(controller, scenario, seed=seed)
@@ -145,22 +163,45 @@ def evaluate(
     if log is not None:
         _write_log(log, result, controller, scenario, seed)
     s = result.summary
-    verdict = "stood" if s["success"] else f"fell at {s['fall_time_s']:.2f} s ({s['fall_cause']})"
+    if s["status"] != "ok":
+        verdict = f"stopped by {s['status']} at {s['end_time_s']:.2f} s"
+    elif s["success"]:
+        verdict = "stood"
+    else:
+        verdict = f"fell at {s['fall_time_s']:.2f} s ({s['fall_cause']})"
     click.echo(
         f"{out}: {controller} on {s['scenario']}, seed {seed}: {verdict}; "
         f"CoP error mean {s['cop_err_true_mean_m'] * 1000:.2f} mm "
         f"(filtered {s['cop_err_filtered_mean_m'] * 1000:.2f} mm)"
     )
     if s["status"] != "ok":
-        click.echo(f"harness: {s['status']}: {s['message']}", err=True)
+        click.echo(f"harness: {s['status']}: {_one_line(s['message'])}", err=True)
         sys.exit(1)
 
 
-def _check_log_path(log: Path) -> None:
-    if log.suffix.lower() != ".mcap":
-        raise HarnessError(f"--log {str(log)!r} must end in .mcap")
-    if log.is_dir():
-        raise HarnessError(f"--log {str(log)!r} is a folder")
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def _refuse_with_profile(ctx: click.Context, names: tuple[str, ...]) -> None:
+    """--profile replaces the sinusoids: a frequency or magnitude given with it would be
+    recorded in summary.csv without having run, so the combination is refused."""
+    given = [
+        f"--{name}"
+        for name in names
+        if ctx.get_parameter_source(name) is not click.core.ParameterSource.DEFAULT
+    ]
+    if given:
+        raise HarnessError(
+            f"--profile replaces the sinusoids; {', '.join(given)} cannot be given with it"
+        )
+
+
+def _check_profile_file(profile: Path) -> None:
+    """Read the profile once here, so that a bad file is one line before anything runs."""
+    from harness.platform_profiles import CsvProfile
+
+    CsvProfile.from_file(profile)
 
 
 def _write_log(log: Path, result, controller: str, scenario, seed: int) -> None:
@@ -175,10 +216,10 @@ def _write_log(log: Path, result, controller: str, scenario, seed: int) -> None:
 
 
 @cli.command()
-@click.argument("folder", type=click.Path(path_type=Path))
+@click.argument("folder", type=OutPath(path_type=Path))
 @click.option(
     "--out",
-    type=click.Path(path_type=Path),
+    type=OutPath(path_type=Path),
     default=None,
     help="PNG file (default FOLDER/trial.png).",
 )
@@ -190,8 +231,8 @@ def plot(folder: Path, out: Path | None) -> None:
 
 
 @cli.command()
-@click.argument("log", type=click.Path(path_type=Path))
-@click.option("--out", required=True, type=click.Path(path_type=Path), help="FILE.gif or FILE.mp4.")
+@click.argument("log", type=OutPath(path_type=Path))
+@click.option("--out", required=True, type=OutPath(path_type=Path), help="FILE.gif or FILE.mp4.")
 @click.option("--fps", default=10.0, show_default=True, type=float, help="Frames per second.")
 @click.option(
     "--speed", default=1.0, show_default=True, type=float, help="Trial seconds per second shown."
@@ -207,12 +248,18 @@ def replay(log: Path, out: Path, fps: float, speed: float, size: int) -> None:
 
 @cli.command("export-fmu")
 @click.option("--controller", "controller_name", required=True, help="Registered controller.")
-@click.option("--out", required=True, type=click.Path(path_type=Path), help="FMU file to write.")
-def export_fmu(controller_name: str, out: Path) -> None:
+@click.option(
+    "--out",
+    required=True,
+    type=OutPath(path_type=Path),
+    help="FMU file to write (or a folder: FOLDER/<name>.fmu).",
+)
+@click.option("--force", is_flag=True, help="Replace --out if it exists.")
+def export_fmu(controller_name: str, out: Path, force: bool) -> None:
     """Export a controller as an FMI 2.0 co-simulation FMU (pythonfmu), validated with FMPy."""
     from harness.export import export_controller_fmu
 
-    path = export_controller_fmu(controller_name, out)
+    path = export_controller_fmu(controller_name, out, overwrite=force)
     click.echo(f"{path}: FMI 2.0 co-simulation FMU of controller {controller_name!r}")
 
 

@@ -383,6 +383,7 @@ def export_controller_fmu(
     out: str | os.PathLike[str],
     *,
     project_files: Sequence[str | os.PathLike[str]] = (),
+    overwrite: bool = True,
 ) -> Path:
     """Build an FMI 2.0 co-simulation FMU of a controller; return the FMU's path.
 
@@ -391,6 +392,7 @@ def export_controller_fmu(
     ``<folder>/<name>.fmu``). ``project_files``: Python files or packages to ship inside the
     FMU (its ``resources`` folder is on ``sys.path`` at run time), for a controller that is
     not installed. The FMU is written atomically and passes :func:`fmpy.validate_fmu`.
+    ``overwrite=False`` refuses an existing file before anything is built (the CLI's default).
     """
     from fmpy.validation import validate_fmu
 
@@ -405,6 +407,9 @@ def export_controller_fmu(
     out = Path(out)
     if out.suffix.lower() != ".fmu":
         out = out / f"{ident}.fmu"
+    from harness.outputs import check_new_file
+
+    check_new_file(out, "--out", force=overwrite)
     for f in project_files:
         if not Path(f).exists():
             raise HarnessError(f"project file {f} does not exist")

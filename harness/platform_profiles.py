@@ -233,6 +233,13 @@ class CsvProfile(Profile):
                 rows = list(reader)
         except OSError as exc:
             raise HarnessError(f"cannot read platform profile {str(p)!r}: {exc.strerror}") from None
+        except UnicodeDecodeError as exc:
+            raise HarnessError(
+                f"platform profile {str(p)!r} is not UTF-8 text (byte {exc.start}); "
+                f"give a CSV file with the columns {', '.join(CSV_COLUMNS)}"
+            ) from None
+        except csv.Error as exc:
+            raise HarnessError(f"platform profile {str(p)!r} is not a CSV file: {exc}") from None
         columns: dict[str, list[float]] = {c: [] for c in CSV_COLUMNS}
         for i, row in enumerate(rows):
             for c in CSV_COLUMNS:

@@ -8,11 +8,15 @@ from pathlib import Path
 from typing import Any
 
 from harness.errors import HarnessError
+from harness.platform_profiles import MAX_ANGLE_DEG, check_angle
 
 MAX_FREQUENCY_HZ = 5.0
-MAX_MAGNITUDE_DEG = 60.0
+MAX_MAGNITUDE_DEG = MAX_ANGLE_DEG  # one limit, checked in one place (platform_profiles)
 MIN_DURATION_S = 10.0
 DEFAULT_MAX_DURATION_S = 60.0
+# A trial longer than an hour of simulated time runs for hours of wall time without a word;
+# a typo such as 1e9 is refused instead.
+MAX_DURATION_S = 3600.0
 
 
 def check_frequency(name: str, value: float) -> float:
@@ -24,12 +28,8 @@ def check_frequency(name: str, value: float) -> float:
 
 
 def check_magnitude(name: str, value: float) -> float:
-    if not math.isfinite(value) or abs(value) > MAX_MAGNITUDE_DEG:
-        raise HarnessError(
-            f"{name} = {value!r} deg is out of range; allowed: -{MAX_MAGNITUDE_DEG:g} to "
-            f"{MAX_MAGNITUDE_DEG:g} deg"
-        )
-    return float(value)
+    """A platform magnitude in degrees: :func:`harness.platform_profiles.check_angle`."""
+    return float(check_angle(name, value, "deg"))
 
 
 @dataclass(frozen=True)
@@ -57,6 +57,10 @@ class Scenario:
         check_magnitude("my", self.my)
         if self.duration is not None and (not math.isfinite(self.duration) or self.duration <= 0):
             raise HarnessError(f"duration = {self.duration!r} s must be a positive number")
+        if self.duration is not None and self.duration > MAX_DURATION_S:
+            raise HarnessError(
+                f"duration = {self.duration:g} s is too long; allowed: up to {MAX_DURATION_S:g} s"
+            )
         if not math.isfinite(self.max_duration) or self.max_duration <= 0:
             raise HarnessError(f"max duration = {self.max_duration!r} s must be positive")
         if self.profile is not None and not Path(self.profile).is_file():
@@ -79,6 +83,8 @@ class Scenario:
     def columns(self) -> dict[str, Any]:
         """The scenario's columns of a summary row (units in the names)."""
         d = asdict(self)
+        if self.profile is not None:  # the sinusoids did not run: record none of them
+            d.update(fx=math.nan, fy=math.nan, mx=math.nan, my=math.nan)
         return {
             "scenario": self.label(),
             "fx_hz": d["fx"],

@@ -19,6 +19,7 @@ from typing import Any
 import click
 
 from harness.errors import HarnessError
+from harness.outputs import OutPath
 from harness.sweeps import ranges
 
 PAPER_GRID = "0:0.27:0.01"
@@ -52,14 +53,15 @@ class Common:
         }
 
 
-def positive_float(text: str | None, option: str) -> float | None:
+def positive_float(text: str | None, option: str, unit: str = "s") -> float | None:
+    """The value of ``option`` (in ``unit``, named in the message), a positive number."""
     if text is None:
         return None
     try:
         value = float(text)
     except ValueError:
         raise HarnessError(f"{option} = {text!r} is not a number") from None
-    return ranges.positive(value, option)
+    return ranges.positive(value, option, unit)
 
 
 def check_controller(controller: str) -> None:
@@ -97,7 +99,7 @@ def executor_option_list() -> list[Callable]:
     return [
         click.option(
             "--resume",
-            type=click.Path(path_type=Path),
+            type=OutPath(path_type=Path),
             default=None,
             help="Continue the sweep in this folder (repeat the original options).",
         ),
@@ -156,7 +158,7 @@ def common_options(f: Callable) -> Callable:
         ),
         *duration_option_list(),
         click.option(
-            "--out", type=click.Path(path_type=Path), default=None, help="New output folder."
+            "--out", type=OutPath(path_type=Path), default=None, help="New output folder."
         ),
         *executor_option_list(),
     ]
@@ -258,6 +260,7 @@ def run_sweep(
 
     ``finish(store, result)`` writes cells.csv and the plots and returns the files written.
     """
+    from harness.outputs import check_writable
     from harness.sweeps.executors import make_executor
     from harness.sweeps.progress import Progress
     from harness.sweeps.runner import Runner
@@ -266,6 +269,7 @@ def run_sweep(
 
     config = {**common.config(), **config}
     root, resuming = check_target(common.out, common.resume)
+    check_writable(root, "--resume" if resuming else "--out")
     if resuming:
         check_resumable(root, command, config)
     work = WorkOptions(log_trials=common.log_trials, cop_samples=cop_samples)
@@ -307,10 +311,22 @@ def run_sweep(
     s = runner.summary()
     trials = len(store.known)
     files = ", ".join(p.name for p in written)
+    errors = [row for row in store.known.values() if row.get("status", "ok") != "ok"]
+    errored = f"; {len(errors)} of them ended with an error" if errors else ""
     click.echo(
         f"{root}: {command} of {common.controller}: {trials} trials "
-        f"({s['trials_run']} run now, {s['trials_reused']} from the folder); wrote {files}"
+        f"({s['trials_run']} run now, {s['trials_reused']} from the folder{errored}); "
+        f"wrote {files}"
     )
+    if trials and len(errors) == trials:
+        # A map made only of errors says nothing about the controller: not a success.
+        first = " ".join(str(errors[0].get("message", "")).split())
+        click.echo(
+            f"harness: error: all {trials} trials ended with an error (status and message in "
+            f"trials.csv); the first: {first}",
+            err=True,
+        )
+        sys.exit(1)
 
 
 def seeds_label(common: Common) -> str:
@@ -396,7 +412,7 @@ def search_magnitudes(other_text: str, tol_text: str, top_text: str) -> tuple[fl
     from harness.scenario import MAX_MAGNITUDE_DEG
 
     other = ranges.magnitude(other_text, "--other-deg")
-    tol = positive_float(tol_text, "--tol-deg")
+    tol = positive_float(tol_text, "--tol-deg", "deg")
     top = ranges.magnitude(top_text, "--max-deg")
     if top <= 0:
         raise HarnessError(f"--max-deg {top:g} must be > 0 (at most {MAX_MAGNITUDE_DEG:g})")

@@ -69,7 +69,7 @@ def _profile(tmp_path, text):
         (["--fx", "-0.1"], "fx = -0.1"),
         (["--fy", "nan"], "fy = nan"),
         (["--fx", "abc"], "--fx = 'abc'"),
-        (["--mx", "75"], "mx = 75.0"),
+        (["--mx", "75"], "mx = 75 deg"),
         (["--my", "inf"], "my = inf"),
         (["--duration", "-1"], "duration = -1.0"),
         (["--seed", "-3"], "seed = -3"),
@@ -103,5 +103,5 @@ def test_a_refused_run_leaves_earlier_results_intact(tmp_path):
     ok = run_harness("evaluate", "--duration", "1", "--out", str(out))
     assert ok.returncode == 0, ok.stderr
     before = (out / "summary.csv").read_bytes()
-    assert_one_line_error(run_harness("evaluate", "--mx", "99", "--out", str(out)), "mx = 99.0")
+    assert_one_line_error(run_harness("evaluate", "--mx", "99", "--out", str(out)), "mx = 99 deg")
     assert (out / "summary.csv").read_bytes() == before

@@ -24,6 +24,7 @@ from typing import Any, TypeVar
 import click
 
 from harness.errors import HarnessError
+from harness.outputs import OutPath
 from harness.reproduce import paper
 from harness.sweep_cli import (
     Common,
@@ -123,7 +124,7 @@ def reproduce_options(name: str, controller: bool = True) -> Callable[[Callable]
             *duration_option_list(),
             click.option(
                 "--out",
-                type=click.Path(path_type=Path),
+                type=OutPath(path_type=Path),
                 default=None,
                 help=f"New output folder [default: {default_out(name)}; with --resume: that one].",
             ),
@@ -191,9 +192,11 @@ def reproduce_common(
     out = kw.pop("out")
     if out is None:
         out = executor["resume"] if executor["resume"] is not None else default_out(name)
+    from harness.outputs import check_writable
     from harness.sweeps.store import check_target
 
-    check_target(out, executor["resume"])  # again in run_sweep; here before the slow checks
+    root, resuming = check_target(out, executor["resume"])  # again in run_sweep; here first
+    check_writable(root, "--resume" if resuming else "--out")
     if controllers is None:
         controllers = [kw.pop("controller")]
     controllers = with_decision_interval(controllers, kw.pop("decision_interval"))

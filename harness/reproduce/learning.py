@@ -32,6 +32,7 @@ import pandas as pd
 from controller.dqn_train import CURVE_COLUMNS
 from harness.errors import HarnessError
 from harness.io import write_csv_atomic, write_json_atomic
+from harness.outputs import OutPath
 from harness.reproduce.cli import default_out, resolve_scale, scale_option
 from harness.sweeps.executors import local_cpus, pin_process
 
@@ -205,8 +206,11 @@ def _checked(scale_name: str, seeds: int | None, seed: int, episodes: int | None
 
 
 def _check_out(out: Path) -> None:
+    from harness.outputs import check_writable
+
     if out.exists() and not out.is_dir():
         raise HarnessError(f"--out {str(out)!r} exists and is not a folder")
+    check_writable(out, "--out")
 
 
 def _options(name: str):
@@ -222,7 +226,7 @@ def _options(name: str):
                              help="Episodes per run (default: the scale's)."),
                 click.option("--workers", type=int, default=2, show_default=True,
                              help="Runs in parallel (processes)."),
-                click.option("--out", type=click.Path(path_type=Path),
+                click.option("--out", type=OutPath(path_type=Path),
                              default=default_out(name), show_default=True,
                              help="Folder for the runs, the CSV and the PNG."),
             ]
