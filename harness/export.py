@@ -55,9 +55,19 @@ loads this FMU: that Python needs pythonfmu and nao-balance-harness installed (a
 package that provides the controller).
 """
 
+import sys
+
 from pythonfmu import Fmi2Slave
 
-from harness.export import ControllerAdapter
+try:
+    from harness.export import ControllerAdapter
+except ImportError as error:  # the Python that loads this FMU lacks the project
+    ControllerAdapter = None
+    MISSING = (
+        f"{{type(error).__name__}}: {{error}}. This FMU runs the controller {spec!r} in the "
+        "Python that loads it, which needs pythonfmu and nao-balance-harness installed (and "
+        "the package that provides the controller)"
+    )
 
 
 class {class_name}(Fmi2Slave):
@@ -65,6 +75,12 @@ class {class_name}(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        if ControllerAdapter is None:
+            # pythonfmu 0.7 passes the exception raised here to the host's FMI logger as a
+            # fatal message, but only when the host enabled logging (FMPy: debug_logging);
+            # stderr tells a host that did not why fmi2Instantiate failed.
+            print(f"{class_name}: fmi2Instantiate failed: {{MISSING}}", file=sys.stderr)
+            raise ImportError(MISSING)
         self.adapter = ControllerAdapter(self, {spec!r})
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
