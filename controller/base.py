@@ -140,7 +140,14 @@ class Controller(Component):
             raise ComponentError(self._start_error)
         self._step = h
         state = np.array(self.get(self._state_vrs), dtype=float)
-        targets = self.control(t, state)
+        try:
+            targets = self.control(t, state)
+        except ComponentError:
+            raise  # a status the controller chose
+        except Exception as exc:  # a plug-in's bug: say where it came from
+            raise ComponentError(
+                f"{type(self).__name__}.control raised {type(exc).__name__}: {exc}"
+            ) from exc
         if not isinstance(targets, Mapping):
             raise ComponentError(
                 f"{type(self).__name__}.control returned a {type(targets).__name__}; it must "

@@ -175,7 +175,10 @@ def evaluate(
         f"(filtered {s['cop_err_filtered_mean_m'] * 1000:.2f} mm)"
     )
     if s["status"] != "ok":
-        click.echo(f"harness: {s['status']}: {_one_line(s['message'])}", err=True)
+        message = _one_line(s["message"])
+        if message.startswith("controller: "):  # name the controller that failed
+            message = f"controller {controller!r}: {message.removeprefix('controller: ')}"
+        click.echo(f"harness: {s['status']}: {message}", err=True)
         sys.exit(1)
 
 
@@ -225,8 +228,10 @@ def _write_log(log: Path, result, controller: str, scenario, seed: int) -> None:
 )
 def plot(folder: Path, out: Path | None) -> None:
     """Draw trial.png of a finished `harness evaluate` FOLDER from its timeseries.csv."""
+    from harness.outputs import check_writable
     from harness.trial_plot import plot_folder
 
+    check_writable(out if out is not None else folder, "--out")
     click.echo(f"{plot_folder(folder, out)}: trial plot")
 
 
@@ -240,8 +245,10 @@ def plot(folder: Path, out: Path | None) -> None:
 @click.option("--size", default=400, show_default=True, type=int, help="Image width (pixels).")
 def replay(log: Path, out: Path, fps: float, speed: float, size: int) -> None:
     """Render the 3-D replay of a trial LOG (.mcap with the scene) with matplotlib."""
+    from harness.outputs import check_writable
     from harness.replay import render
 
+    check_writable(out, "--out")  # before the frames are drawn
     path, frames = render(log, out, fps=fps, speed=speed, size_px=size)
     click.echo(f"{path}: {frames} frames at {fps:g} fps")
 

@@ -32,7 +32,10 @@ def test_a_plugin_that_raises_is_not_reported_as_a_fall(plugin_installed, tmp_pa
     assert "stopped by error at 0.50 s" in result.stdout
     line = _one_stderr_line(result)
     assert line.startswith("harness: error: "), line
-    assert "RuntimeError: test plug-in failure" in line
+    assert (
+        "controller 'plugin-raising': RaisingController.control raised RuntimeError: test "
+        "plug-in failure" in line
+    ), line
 
 
 def test_a_plugin_that_does_not_import_is_one_line(plugin_installed, tmp_path):  # noqa: F811
@@ -54,7 +57,7 @@ def test_a_plugin_that_returns_a_list_says_what_the_api_expects(plugin_installed
     result = run_harness("evaluate", "--controller", "plugin-list", *QUICK, "--out", str(out))
     assert result.returncode == 1, result.stderr
     line = _one_stderr_line(result)
-    assert "ListController.control returned a list" in line, line
+    assert "controller 'plugin-list': ListController.control returned a list" in line, line
     assert "mapping of the 10 joint names" in line, line
     assert "list indices" not in line
     assert pd.read_csv(out / "summary.csv")["status"].tolist() == ["error"]
