@@ -26,9 +26,12 @@ def run_harness(
     )
 
 
-def assert_one_line_error(result: subprocess.CompletedProcess, *fragments: str) -> None:
-    """Exit status 2, one line on stderr starting with ``harness: error:``, no traceback."""
-    assert result.returncode == 2, (result.returncode, result.stdout, result.stderr)
+def assert_one_line_error(
+    result: subprocess.CompletedProcess, *fragments: str, status: int = 2
+) -> None:
+    """Exit ``status`` (2: bad input), one line on stderr starting with ``harness: error:``
+    that holds every fragment, no traceback."""
+    assert result.returncode == status, (result.returncode, result.stdout, result.stderr)
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1, result.stderr
     assert lines[0].startswith("harness: error: "), lines[0]

@@ -34,14 +34,8 @@ def fmu_entry(name: str, fmu, parameters: str = "") -> str:
 
 
 def assert_run_failed_cleanly(result, *fragments: str) -> None:
-    """Exit status 1, one ``harness: error:`` line naming the failure, no traceback."""
-    assert result.returncode == 1, (result.returncode, result.stdout, result.stderr)
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1, result.stderr
-    assert lines[0].startswith("harness: error: "), lines[0]
-    assert "Traceback" not in result.stderr
-    for fragment in fragments:
-        assert fragment in lines[0], (fragment, lines[0])
+    """Exit status 1 (the run failed), one ``harness: error:`` line naming the failure."""
+    assert_one_line_error(result, *fragments, status=1)
 
 
 # ---- 1. an FMU that terminates the simulation ends the run normally ----------------------
