@@ -114,7 +114,7 @@ class DiscreteActionController(Controller):
         decided = self._left <= 0
         if decided:
             n = decision_steps(self.decision_interval, h)
-            pitch, roll = ACTIONS[self.choose(t, state)]
+            pitch, roll = self.change(t, state)
             self.set_action(float(pitch), float(roll))
             self._per_step[0], self._per_step[1] = pitch / n, roll / n
             self._left = n
@@ -124,6 +124,11 @@ class DiscreteActionController(Controller):
         return ik_targets(o_p, o_r, self.family)
 
     # ---- what a subclass overrides -------------------------------------------------------
+    def change(self, t: float, state: np.ndarray) -> np.ndarray:
+        """The change [Δq_Ap, Δq_Ar] (rad) of the decision at ``t``: the chosen action's.
+        A controller with continuous changes (an agent's Box action) overrides this."""
+        return ACTIONS[self.choose(t, state)]
+
     def choose(self, t: float, state: np.ndarray) -> int:
         """The action index (into ACTIONS) for the decision at ``t`` from the state S."""
         raise NotImplementedError

@@ -354,23 +354,56 @@ class Master:
 
     def run(self) -> RunResult:
         """Step from start to stop, or until a stop condition or a failing component."""
+        ended = self.start_run()
+        return ended if ended is not None else self.advance()  # type: ignore[return-value]
+
+    # A run can also be driven piecewise (an environment that hands every decision to an
+    # outside agent): start_run, then advance to chosen points; run() is exactly that, in
+    # one piece, so both give the same values.
+    def start_run(self) -> RunResult | None:
+        """Initialise (if needed), record the start and check the stop conditions; the
+        result if the run ended there, else None and :meth:`advance` continues it."""
+        self._ended: RunResult | None = None
         if not getattr(self, "_initialized", False):
             try:
                 self.initialize()
             except HarnessError:
                 raise
             except ComponentError as exc:
-                return self._failed_initialization(exc.status, str(exc))
+                return self._end(self._failed_initialization(exc.status, str(exc)))
             except Exception as exc:  # a component's bug ends the run, not the process
-                return self._failed_initialization(Status.ERROR, f"{type(exc).__name__}: {exc}")
+                return self._end(
+                    self._failed_initialization(Status.ERROR, f"{type(exc).__name__}: {exc}")
+                )
         for observer in self.observers:
             observer.record(self.start)
         stopped = self._check_stop(self.start, 0)
         if stopped is not None:
-            return stopped
+            return self._end(stopped)
         events = [e for e in self.events if e.time > self.start]
-        event_index = 0
-        next_event = events[0].time if events else math.inf
+        self._events_left = events
+        self._event_index = 0
+        self._position = (0, 0)
+        self._initialized = False  # a new run needs a new initialisation (or a reset)
+        return None
+
+    def _end(self, result: RunResult) -> RunResult:
+        self._ended = result
+        return result
+
+    def advance(self, until_step: int | None = None, until_stage: int = 0) -> RunResult | None:
+        """Continue a started run up to step ``until_step`` (default: the stop time), and
+        within that step up to (not including) the component at ``until_stage`` of
+        :attr:`order`; the result if the run ended on the way, else None."""
+        if not hasattr(self, "_position"):
+            raise HarnessError("advance() needs a started run: call start_run() first")
+        if self._ended is not None:
+            return self._ended
+        target = (self.n_steps, 0) if until_step is None else (until_step, until_stage)
+        n, first = self._position
+        events = self._events_left
+        event_index = self._event_index
+        next_event = events[event_index].time if event_index < len(events) else math.inf
         h = self.step
         start = self.start
         stages = self._stages
@@ -383,47 +416,61 @@ class Master:
         # what each step does, looked up once
         plan = [(st.component, [(tr.getter, tr.setter) for tr in st.transfers]) for st in stages]
         records = [o.record for o in recording]
-        self._initialized = False  # a new run needs a new initialisation (or a reset)
-        for n in range(self.n_steps):
+        while n < self.n_steps and (n, first) < target:
             t = start + n * h
-            while next_event <= t + tolerance:
-                e = events[event_index]
-                self.components[e.component].set_value(e.port, e.value)
-                event_index += 1
-                next_event = events[event_index].time if event_index < len(events) else math.inf
-            if jacobi:
-                snapshot = [[tr.getter() for tr in st.transfers] for st in stages]
-                for stage, values in zip(stages, snapshot, strict=True):
-                    for tr, v in zip(stage.transfers, values, strict=True):
-                        tr.setter(v)
-            for component, moves in plan:
+            if first == 0:
+                while next_event <= t + tolerance:
+                    e = events[event_index]
+                    self.components[e.component].set_value(e.port, e.value)
+                    event_index += 1
+                    next_event = events[event_index].time if event_index < len(events) else math.inf
+                if jacobi:
+                    snapshot = [[tr.getter() for tr in st.transfers] for st in stages]
+                    for stage, values in zip(stages, snapshot, strict=True):
+                        for tr, v in zip(stage.transfers, values, strict=True):
+                            tr.setter(v)
+            last = target[1] if n == target[0] else len(plan)
+            for component, moves in plan[first:last] if first or last < len(plan) else plan:
                 if not jacobi:
                     for getter, setter in moves:
                         setter(getter())
                 try:
                     status = component.do_step(t, h)
                 except ComponentError as exc:
-                    return self._failed(component, exc.status, str(exc), t, n)
+                    return self._end(self._failed(component, exc.status, str(exc), t, n))
                 except Exception as exc:  # a plug-in's bug ends the trial, not the sweep
-                    return self._failed(
-                        component, Status.ERROR, f"{type(exc).__name__}: {exc}", t, n
+                    return self._end(
+                        self._failed(component, Status.ERROR, f"{type(exc).__name__}: {exc}", t, n)
                     )
                 if status > Status.WARNING:
                     message = getattr(component, "message", "") or (
                         f"do_step returned {Status(status).name.lower()}"
                     )
-                    return self._failed(component, Status(status), message, t, n)
+                    return self._end(self._failed(component, Status(status), message, t, n))
+            if last < len(plan):  # paused within the step
+                first = last
+                break
             t_next = start + (n + 1) * h
             for record in records:
                 record(t_next)
             for observer in sparse:
                 if (n + 1) % observer.every == 0:
                     observer.record(t_next)
+            n, first = n + 1, 0
             if has_stop:
-                stopped = self._check_stop(t_next, n + 1)
+                stopped = self._check_stop(t_next, n)
                 if stopped is not None:
-                    return stopped
-        return RunResult(Status.OK, self.stop, "stop time", steps=self.n_steps)
+                    return self._end(stopped)
+        self._position = (n, first)
+        self._event_index = event_index
+        if n >= self.n_steps:
+            return self._end(RunResult(Status.OK, self.stop, "stop time", steps=self.n_steps))
+        return None
+
+    @property
+    def position(self) -> tuple[int, int]:
+        """Where a started run stands: (step, index in :attr:`order` of the next component)."""
+        return self._position
 
     def _check_stop(self, t: float, steps: int) -> RunResult | None:
         for label, getter in self._stop_getters:

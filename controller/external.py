@@ -1,0 +1,35 @@
+"""A controller whose every decision is made outside the loop (a Gymnasium agent).
+
+The environment (:mod:`harness.envs`) pauses the master just before this controller's step
+of a decision, reads the filtered state the controller is about to see, asks the agent and
+hands the answer over with :meth:`ExternalActionController.set_next`; the controller then
+applies it through the same ramp, offset and IK as every discrete-action controller
+(:mod:`controller.discrete`), so an agent and a built-in controller act through one path.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from controller.discrete import DiscreteActionController
+from controller.ik import ACTIONS, NO_CHANGE
+
+
+class ExternalActionController(DiscreteActionController):
+    """Applies the change handed over by :meth:`set_next` at each decision."""
+
+    description = "decisions made outside the loop (the Gymnasium environment's agent)"
+
+    def __init__(self, name: str = "controller") -> None:
+        super().__init__(name)
+        self._next = ACTIONS[NO_CHANGE]
+
+    def set_next(self, change: np.ndarray) -> None:
+        """The change [Δq_Ap, Δq_Ar] (rad) of the next decision."""
+        self._next = change
+
+    def change(self, t: float, state: np.ndarray) -> np.ndarray:
+        return self._next
+
+
+__all__ = ["ExternalActionController"]
