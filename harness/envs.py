@@ -68,7 +68,9 @@ class PlatformBalanceEnv(gym.Env):
     ``random_phase`` (each axis's phase drawn uniformly from [0, 2π) per episode),
     ``curriculum_episodes`` and ``curriculum_start`` (the magnitudes grow linearly from
     ``curriculum_start`` times their value at the first episode to their full value after
-    that many episodes; 0 episodes: full from the start).
+    that many episodes; 0 episodes: full from the start). Loop settings (constructor only):
+    ``decision_interval`` (s), ``ik`` (the controller's IK family), ``cpu`` (pin this process
+    to that CPU; :func:`env_fns` gives each environment of a vector environment its own).
     """
 
     metadata: dict[str, Any] = {"render_modes": []}  # noqa: RUF012 - Gymnasium's own API
@@ -88,6 +90,7 @@ class PlatformBalanceEnv(gym.Env):
         curriculum_start: float = 1.0,
         decision_interval: float | None = None,
         ik: int | None = None,
+        cpu: int | None = None,
     ) -> None:
         from controller.discrete import DECISION_INTERVAL, decision_steps
         from controller.external import ExternalActionController
@@ -114,6 +117,12 @@ class PlatformBalanceEnv(gym.Env):
                 "curriculum_start": curriculum_start,
             }
         )
+        if cpu is not None:
+            # One CPU per plant in vector environments: the plant pins its solver to the CPU
+            # its run starts on, and two processes that start on the same one would share it.
+            from harness.sweeps.executors import pin_process
+
+            pin_process(int(cpu))
         self.action_kind = action_space
         self.observation_kind = observation
         interval = DECISION_INTERVAL if decision_interval is None else float(decision_interval)
@@ -287,6 +296,17 @@ class PlatformBalanceEnv(gym.Env):
             self.master = None
 
 
+def env_fns(n: int, **settings: Any) -> list[Any]:
+    """``n`` environment factories for a vector environment (``AsyncVectorEnv``,
+    ``SubprocVecEnv``), each pinned to its own CPU of this process's set, in turn."""
+    from functools import partial
+
+    from harness.sweeps.executors import local_cpus
+
+    cpus = local_cpus() or [None]
+    return [partial(PlatformBalanceEnv, **settings, cpu=cpus[i % len(cpus)]) for i in range(n)]
+
+
 def scale_state(state: np.ndarray, cop_desired: tuple[float, float]) -> np.ndarray:
     """S centred on the desired CoP and divided by DQN(λ)'s fixed input scale (float32)."""
     from controller.dqn_lambda import STATE_SCALE
@@ -303,6 +323,7 @@ __all__ = [
     "OBSERVATIONS",
     "SCENARIO_OPTIONS",
     "PlatformBalanceEnv",
+    "env_fns",
     "register_envs",
     "scale_state",
 ]

@@ -204,10 +204,9 @@ def test_sb3_subproc_vec_env_trains_a_few_steps(tmp_path) -> None:
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
-    vec = SubprocVecEnv(
-        [lambda: PlatformBalanceEnv(observation="scaled", duration=0.5)] * 2,
-        start_method="spawn",
-    )
+    from harness.envs import env_fns
+
+    vec = SubprocVecEnv(env_fns(2, observation="scaled", duration=0.5), start_method="spawn")
     try:
         model = PPO("MlpPolicy", vec, n_steps=16, batch_size=16, n_epochs=1, seed=0, device="cpu")
         model.learn(total_timesteps=32)
