@@ -100,3 +100,63 @@ def dqn(
     variable = "NAO_HARNESS_HGP_DQN_WEIGHTS" if not no_hgp else "NAO_HARNESS_DQN_WEIGHTS"
     name = "hgp-dqn" if not no_hgp else "dqn"
     click.echo(f"use it: {variable}={result.weights_path} harness evaluate --controller {name}")
+
+
+@click.command("sb3")
+@click.option(
+    "--algo",
+    required=True,
+    type=click.Choice(["sac", "ppo", "dqn"]),
+    help="Stable-Baselines3 algorithm: sac and ppo act on the Box action, dqn on the 121.",
+)
+@click.option(
+    "--profile",
+    default="quick",
+    show_default=True,
+    help="Training budget: quick (20 000 decisions) or long (500 000).",
+)
+@click.option("--seed", default=0, show_default=True, type=int, help="Seed of the whole run.")
+@click.option(
+    "--out",
+    default=None,
+    type=click.Path(path_type=Path),
+    help="Folder for model.zip, env.json, curve.csv/png, checkpoints/ and manifest.json "
+    "[default: results/train/sb3-ALGO].",
+)
+@click.option(
+    "--envs", default=1, show_default=True, type=int, help="Environments (one process each)."
+)
+@click.option("--timesteps", default=None, type=int, help="Override the profile's decisions.")
+def sb3(
+    algo: str, profile: str, seed: int, out: Path | None, envs: int, timesteps: int | None
+) -> None:
+    """Train a Stable-Baselines3 agent on the environment nao_harness/PlatformBalance-v0;
+    the controller `sb3:DIR/model.zip` evaluates it in every command."""
+    import sys
+
+    from tqdm import tqdm
+
+    from controller.sb3_train import get_profile, train_sb3
+
+    settings = get_profile(profile)
+    out = Path(f"results/train/sb3-{algo}") if out is None else out
+    total = settings.timesteps if timesteps is None else timesteps
+    bar = tqdm(total=max(total, 0), unit="decision", file=sys.stderr,
+               disable=not sys.stderr.isatty(), dynamic_ncols=True)  # fmt: skip
+
+    def progress(done: int, total: int) -> None:
+        bar.n = done
+        bar.refresh()
+
+    try:
+        result = train_sb3(algo, settings, seed, out, envs=envs, timesteps=timesteps,
+                           progress=progress)  # fmt: skip
+    finally:
+        bar.close()
+    m = result.manifest
+    click.echo(
+        f"{result.model_path}: {m['timesteps']} decisions, {m['episodes_run']} episodes, "
+        f"{m['successes']} without a fall, in {m['wall_s']:.0f} s ({m['steps_per_s']:.0f} "
+        "decisions/s)"
+    )
+    click.echo(f"use it: harness evaluate --controller sb3:{result.model_path}")

@@ -27,7 +27,17 @@ def available() -> dict[str, ControllerEntry]:
 
 
 def load_class(name: str) -> type:
-    """The controller class registered as ``name``; a clear error lists the known names."""
+    """The controller class registered as ``name``; a clear error lists the known names.
+
+    ``sb3:PATH`` is the controller of a saved Stable-Baselines3 model (:mod:`controller.sb3`):
+    a family of controllers, one per model file, that no fixed name can list."""
+    if name.startswith("sb3:"):
+        from controller.sb3 import model_class
+
+        path = name[len("sb3:") :]
+        if not path:
+            raise HarnessError("controller 'sb3:' needs a model path: sb3:DIR/model.zip")
+        return model_class(path)
     entries = available()
     if name not in entries:
         known = ", ".join(entries) or "none"

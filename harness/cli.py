@@ -241,14 +241,17 @@ cli.add_command(reproduce)
 
 @cli.group()
 def train() -> None:
-    """Train the learned parts of a controller: the HGP action table, then DQN(λ)."""
+    """Train the learned parts of a controller: the HGP action table, then DQN(λ); or a
+    Stable-Baselines3 agent on the Gymnasium environment."""
 
 
 from controller.cli import dqn as _train_dqn  # noqa: E402 - registered under `harness train`
+from controller.cli import sb3 as _train_sb3  # noqa: E402 - registered under `harness train`
 from gp.cli import hgp as _train_hgp  # noqa: E402 - registered under `harness train`
 
 train.add_command(_train_hgp)
 train.add_command(_train_dqn)
+train.add_command(_train_sb3)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -15,7 +15,9 @@ IK as every discrete-action controller. There is no second simulator path.
   ``Box(-1, 1, (2,))``: the change [Δq_Ap, Δq_Ar] per decision in units of the largest
   action (0.1 rad), chosen by ``action_space="discrete"|"box"``;
 * **reward**: :func:`harness.reward.rewards` of the state arrived in; −10 at a fall;
-* ``terminated`` at a fall, ``truncated`` at the trial's (or episode's) end.
+* ``terminated`` at a fall, ``truncated`` at the trial's (or episode's) end; the last
+  step's ``info["episode_stats"]`` holds the episode's row of a learning curve (return,
+  decisions, end time, stood, mean true and filtered CoP error over its 10 ms steps).
 
 ``reset(seed=s)`` runs the trial of ``harness evaluate --seed s`` (the sensors' noise and
 the controller's seed are ``s``); a reset without a seed draws the trial's seed from the
@@ -35,6 +37,7 @@ from gymnasium import spaces
 from harness.errors import HarnessError
 
 ENV_ID = "nao_harness/PlatformBalance-v0"
+_RECORDED = ("plant.cop_x", "plant.cop_y", "sensors.cop_x", "sensors.cop_y")
 ACTION_SPACES = ("discrete", "box")
 OBSERVATIONS = ("state", "scaled")
 # What reset(options=...) may change for an episode (the constructor takes the same names).
@@ -211,6 +214,10 @@ class PlatformBalanceEnv(gym.Env):
             phases = tuple(float(p) for p in self.np_random.uniform(0.0, 2.0 * math.pi, 2))
             master.set("platform.phase_x", phases[0])
             master.set("platform.phase_y", phases[1])
+        # The CoP error of every 10 ms step, for the episode's row of a learning curve.
+        self._observer = master.observe(list(_RECORDED))
+        self._return = 0.0
+        self._decisions = 0
         self.master = master
         self._stage = master.order.index("controller")
         from harness.trial import desired_cop
@@ -248,11 +255,14 @@ class PlatformBalanceEnv(gym.Env):
         else:
             x_d, y_d = self._cop_desired
             reward = float(rewards(state[0] - x_d, state[1] - y_d, state[3], state[5], False))
+        self._return += reward
+        self._decisions += 1
         time_s = self.master.start + self.master.position[0] * self.master.step
+        info: dict[str, Any] = {"time_s": time_s, "state": state}
         if ended is not None:
-            time_s = float(ended.time)
+            time_s = info["time_s"] = float(ended.time)
+            info["episode_stats"] = self._episode_stats(time_s, fallen)
             self._finish(ended)
-        info = {"time_s": time_s, "state": state}
         return self._observation(state), reward, fallen, ended is not None and not fallen, info
 
     def close(self) -> None:
@@ -282,6 +292,21 @@ class PlatformBalanceEnv(gym.Env):
         if self.observation_kind == "scaled":
             return scale_state(state, self._cop_desired)
         return state.astype(np.float32)
+
+    def _episode_stats(self, end_time: float, fallen: bool) -> dict[str, Any]:
+        """The row of ``harness train``'s learning curve (curve.csv) for this episode."""
+        frame = self._observer.to_dataframe()
+        x_d, y_d = self._cop_desired
+        true = np.hypot(frame["plant.cop_x"] - x_d, frame["plant.cop_y"] - y_d)
+        filtered = np.hypot(frame["sensors.cop_x"] - x_d, frame["sensors.cop_y"] - y_d)
+        return {
+            "return": round(self._return, 6),
+            "steps": self._decisions,
+            "end_time_s": round(end_time, 4),
+            "success": not fallen,
+            "cop_err_true_mean_m": float(true.mean()),
+            "cop_err_filtered_mean_m": float(filtered.mean()),
+        }
 
     def _finish(self, result: Any) -> None:
         # Reset at once, as a trial does after its run: the plant's solver run ends there.
