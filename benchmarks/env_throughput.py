@@ -7,7 +7,9 @@ environment of ``--envs`` for ``--steps`` vector steps (``--envs`` decisions eac
 after a warm-up (processes started, loops built, standing reference cached). Episodes are
 standing trials of 10 s at 0.0333 Hz, 5° with the no-change action, so none ends at a fall
 and the cost per decision is the same everywhere; an episode's end resets (autoreset).
-Rounds alternate ``--repeat`` times and the best of each kind is kept. Prints the table and
+A third kind, ``trial_loop``, runs the same episodes as trials (the controller inside the
+loop, no environment), for the environment's own cost per decision. Rounds alternate
+``--repeat`` times and the best of each kind is kept. Prints the table and
 the ratio, and writes it as CSV::
 
     python benchmarks/env_throughput.py --out results/benchmarks/env_throughput.csv
@@ -51,6 +53,31 @@ def single(steps: int) -> float:
         env.close()
 
 
+def trial_loop(steps: int) -> float:
+    """The same episodes run by the trial itself (no environment): what a controller inside
+    the loop, as DQN(λ)'s learner is, pays per decision."""
+    from controller.external import ExternalActionController
+    from harness.scenario import Scenario
+    from harness.trial import Trial
+
+    trial = Trial("hold")
+    trial.controller = ExternalActionController(name="controller")  # holds the no-change action
+    scenario = Scenario(fx=0.0333, fy=0.0333, **SETTINGS)
+    try:
+        trial.run(scenario, seed=0, timeseries=False)  # warm-up
+        done, wall = 0, 0.0
+        seed = 1
+        while done < steps:
+            t0 = time.perf_counter()
+            result = trial.run(scenario, seed=seed, timeseries=False)
+            wall += time.perf_counter() - t0
+            done += round(result.run.time / 0.1)
+            seed += 1
+        return done / wall
+    finally:
+        trial.close()
+
+
 def vector(envs: object, n: int, steps: int) -> float:
     actions = np.full(n, NO_CHANGE)
     envs.reset(seed=list(range(n)))  # type: ignore[attr-defined]
@@ -76,6 +103,8 @@ def main() -> None:
         for r in range(args.repeat):
             rows.append({"round": r, "kind": "single", "envs": 1,
                          "decisions_per_s": single(args.steps)})  # fmt: skip
+            rows.append({"round": r, "kind": "trial_loop", "envs": 1,
+                         "decisions_per_s": trial_loop(args.steps)})  # fmt: skip
             rows.append({"round": r, "kind": "async_vector", "envs": args.envs,
                          "decisions_per_s": vector(envs, args.envs, args.steps)})  # fmt: skip
     finally:
@@ -89,6 +118,8 @@ def main() -> None:
     print(frame.to_string(index=False))
     print(f"AsyncVectorEnv({args.envs}) / one environment: {ratio:.2f}x decisions per second "
           f"(best of {args.repeat})")  # fmt: skip
+    overhead = best["trial_loop"] / best["single"]
+    print(f"trial loop without the environment / one environment: {overhead:.3f}x")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     frame.to_csv(args.out, index=False)
 

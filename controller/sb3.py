@@ -6,10 +6,11 @@
   (``controller/pretrained/README.md`` says how they were made).
 
 At each decision (:mod:`controller.discrete`) the model's deterministic action on the
-observation the environment gave it in training (:func:`harness.envs.scale_state` of the
-filtered state S) is turned into the change per decision exactly as the environment does,
-so a model acts here as it did there. Loading uses SB3's own ``load``: a model file is
-trusted code (a pickle), as any SB3 model is; load only models you made or trust.
+observation the environment gave it in training (the filtered state S, or
+:func:`harness.envs.scale_state` of it) is turned into the change per decision exactly as
+the environment does, so a model acts here as it did there. Loading uses SB3's own
+``load``: a model file is trusted code (a pickle), as any SB3 model is; load only models
+you made or trust.
 """
 
 from __future__ import annotations
@@ -64,14 +65,13 @@ class SB3Controller(DiscreteActionController):
         if not self.model_file:
             raise HarnessError("the sb3 controller needs a model: --controller sb3:DIR/model.zip")
         self.model, self.settings = _load(str(self.model_file))
-        if self.settings["observation"] != "scaled":
-            raise HarnessError(f"{self.model_file!r}: observation must be 'scaled'")
-        self._discrete = self.settings["action_space"] == "discrete"
+        self._scaled = self.settings.get("observation") == "scaled"
+        self._discrete = self.settings.get("action_space") == "discrete"
 
     def change(self, t: float, state: np.ndarray) -> np.ndarray:
         from harness.envs import scale_state
 
-        obs = scale_state(state, self.cop_desired)
+        obs = scale_state(state, self.cop_desired) if self._scaled else state.astype(np.float32)
         action, _ = self.model.predict(obs, deterministic=True)
         if self._discrete:
             return ACTIONS[int(action)]

@@ -225,6 +225,29 @@ def train_sb3(
     return SB3Result(out, curve, model_path, manifest)
 
 
+def save_model(model: Any, out: Path | str, env: Any) -> Path:
+    """Save an SB3 model trained on a :class:`~harness.envs.PlatformBalanceEnv` (``env``, or
+    a wrapper of it) as ``out/model.zip`` with the ``env.json`` the ``sb3:`` controller reads;
+    for models trained by a script of one's own."""
+    algo = type(model).__name__.lower()
+    if algo not in ALGORITHMS:
+        raise HarnessError(f"an SB3 {type(model).__name__} model: the sb3 controller loads "
+                           f"{', '.join(a.upper() for a in ALGORITHMS)}")  # fmt: skip
+    env = getattr(env, "unwrapped", env)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    tmp = out / "model.tmp.zip"
+    model.save(tmp)
+    tmp.replace(out / "model.zip")
+    write_json_atomic(
+        {"format": ENV_FORMAT, "algo": algo, "decision_interval": env.decision_interval,
+         "action_space": env.action_kind, "observation": env.observation_kind,
+         **{k: v for k, v in env.scenario_settings.items() if v is not None}},
+        out / ENV_FILE,
+    )  # fmt: skip
+    return out / "model.zip"
+
+
 def _title(algo: str, profile: SB3Profile) -> str:
     return (
         f"SB3 {algo.upper()}: {profile.fx:g} Hz / {profile.mx:g}° roll, "
@@ -248,4 +271,12 @@ def read_env_file(model: Path) -> dict[str, Any]:
     return data
 
 
-__all__ = ["ALGORITHMS", "PROFILES", "SB3Profile", "get_profile", "read_env_file", "train_sb3"]
+__all__ = [
+    "ALGORITHMS",
+    "PROFILES",
+    "SB3Profile",
+    "get_profile",
+    "read_env_file",
+    "save_model",
+    "train_sb3",
+]
