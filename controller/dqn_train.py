@@ -1,10 +1,12 @@
 """``harness train dqn``: DQN(λ) episodes on the co-simulated robot, curves and checkpoints.
 
 Every episode is one closed-loop run of the harness (:class:`harness.trial.Trial`:
-platform -> plant -> sensors -> controller through the co-simulation master) with the
-learning agent (:class:`controller.dqn_lambda.LearningController`) in the controller's
-place. An episode ends at a fall or after ``episode_length_s``; then robot and platform are
-reset to their initial state (FMI reset), as in the paper, and the next one starts.
+platform -> plant -> sensors -> controller through the co-simulation master), stepped one
+decision at a time as the Gymnasium environment :class:`harness.envs.PlatformBalanceEnv`,
+the one way every learner steps the loop: the agent acts on the state the controller reads,
+and the environment's controller applies its action. An episode ends at a fall or after
+``episode_length_s``; then robot and platform are reset to their initial state (FMI reset),
+as in the paper, and the next one starts.
 
 Outputs in ``--out``:
 
@@ -36,7 +38,7 @@ import pandas as pd
 import torch
 
 from controller.discrete import DECISION_INTERVAL
-from controller.dqn_lambda import DQNConfig, DQNLambda, LearningController
+from controller.dqn_lambda import DQNConfig, DQNLambda
 from harness.errors import HarnessError
 from harness.io import file_sha256, write_csv_atomic, write_json_atomic
 
@@ -56,7 +58,6 @@ CURVE_COLUMNS = (
     "loss",
     "wall_s",
 )
-RECORDED = ("plant.cop_x", "plant.cop_y", "sensors.cop_x", "sensors.cop_y", "plant.fallen")
 
 
 @dataclass(frozen=True)
@@ -162,31 +163,29 @@ def _torch_save_atomic(payload: dict[str, Any], path: Path) -> Path:
 
 
 # ---- one episode ---------------------------------------------------------------------------------
-def run_episode(trial: Any, agent: DQNLambda, scenario: Any, seed: int) -> dict[str, Any]:
-    """One training episode in the closed loop; returns its curve row (without wall time)."""
-    master, _ = trial.build(scenario, seed)
-    observer = master.observe(list(RECORDED))
+def run_episode(env: Any, agent: DQNLambda, seed: int) -> dict[str, Any]:
+    """One training episode on the environment (:class:`harness.envs.PlatformBalanceEnv`,
+    the trial loop paused at each decision); returns its curve row (without wall time)."""
     steps_before = agent.steps
     rewards_before = agent.reward_total
-    result = master.run()
-    frame = observer.to_dataframe()
-    controller = trial.controller
-    for component in master.components.values():
-        component.reset()
-    if not result.ok:
-        raise HarnessError(f"training episode failed: {result.reason}: {result.message}")
-    fallen = bool(frame["plant.fallen"].iloc[-1])
-    agent.end_episode(fallen, controller.last_state)
-    x_d, y_d = agent.cop_desired
-    err_true = np.hypot(frame["plant.cop_x"] - x_d, frame["plant.cop_y"] - y_d)
-    err_filt = np.hypot(frame["sensors.cop_x"] - x_d, frame["sensors.cop_y"] - y_d)
+    _, info = env.reset(seed=seed)
+    state = info["state"]  # S as the controller reads it (float64), not the float32 copy
+    while True:
+        last_state = state
+        _, _, fallen, truncated, info = env.step(agent.act(state))
+        state = info["state"]
+        if fallen or truncated:
+            break
+    # A fall is terminal; its transition starts at the last decision's state.
+    agent.end_episode(fallen, last_state)
+    stats = info["episode_stats"]
     return {
         "return": round(agent.reward_total - rewards_before, 6),
         "steps": agent.steps - steps_before,
-        "end_time_s": round(float(result.time), 4),
+        "end_time_s": round(float(info["time_s"]), 4),
         "success": not fallen,
-        "cop_err_true_mean_m": float(err_true.mean()),
-        "cop_err_filtered_mean_m": float(err_filt.mean()),
+        "cop_err_true_mean_m": stats["cop_err_true_mean_m"],
+        "cop_err_filtered_mean_m": stats["cop_err_filtered_mean_m"],
         "epsilon": round(agent.config.epsilon(agent.steps), 6),
         "loss": agent.last_loss,
     }
@@ -254,12 +253,11 @@ def _train(
     settings: dict[str, Any],
     progress: Callable[[int, int], None] | None,
 ) -> TrainResult:
-    from harness.scenario import Scenario
-    from harness.trial import Trial, desired_cop
+    from harness.envs import PlatformBalanceEnv
+    from harness.trial import CONTROL_STEP, desired_cop
 
     checkpoint = out / "checkpoint.pt"
-    trial = Trial("hold")  # the loop of a trial; its controller is replaced below
-    cop_d = desired_cop(trial.step)
+    cop_d = desired_cop(CONTROL_STEP)
     agent = DQNLambda(profile.dqn, cop_d, hgp_table, seed=seed)
     rows: list[dict[str, Any]] = []
     start_episode = 0
@@ -277,11 +275,10 @@ def _train(
         rows = json.loads(state["curve"])
         start_episode = len(rows)
         wall_before = float(state["wall_s"])
-    trial.controller = LearningController(agent, name="controller")
-    trial.controller_parameters = {"decision_interval": profile.decision_interval}
-    scenario = Scenario(
+    # The trial loop as the environment every learner steps; one decision per env step.
+    env = PlatformBalanceEnv(
         fx=profile.fx, fy=profile.fy, mx=profile.mx, my=profile.my,
-        duration=profile.episode_length_s, max_duration=profile.episode_length_s,
+        duration=profile.episode_length_s, decision_interval=profile.decision_interval,
     )  # fmt: skip
     wall = time.perf_counter()
     try:
@@ -290,8 +287,7 @@ def _train(
                 log.info("step budget of %d reached after %d episodes", profile.max_steps,
                          episode)  # fmt: skip
                 break
-            row = {"episode": episode, **run_episode(trial, agent, scenario,
-                                                     episode_seed(seed, episode))}  # fmt: skip
+            row = {"episode": episode, **run_episode(env, agent, episode_seed(seed, episode))}
             row["wall_s"] = round(wall_before + time.perf_counter() - wall, 3)
             rows.append(row)
             if progress is not None:
@@ -299,7 +295,7 @@ def _train(
             if (episode + 1) % profile.checkpoint_every == 0:
                 _save_checkpoint(checkpoint, agent, settings, rows)
     finally:
-        trial.close()
+        env.close()
     _save_checkpoint(checkpoint, agent, settings, rows)
     curve = pd.DataFrame(rows, columns=list(CURVE_COLUMNS))
     write_csv_atomic(curve, out / "curve.csv")

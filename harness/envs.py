@@ -232,8 +232,9 @@ class PlatformBalanceEnv(gym.Env):
         if ended is not None:
             self._finish(ended)
             raise HarnessError(f"the trial ended before its first decision: {ended.reason}")
-        info = {"time_s": 0.0, "trial_seed": self.trial_seed, "phase_rad": phases}
-        return self._observation(self._state()), info
+        state = self._state()
+        info = {"time_s": 0.0, "trial_seed": self.trial_seed, "phase_rad": phases, "state": state}
+        return self._observation(state), info
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._done or self.master is None:
