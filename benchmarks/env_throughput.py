@@ -9,8 +9,8 @@ standing trials of 10 s at 0.0333 Hz, 5° with the no-change action, so none end
 and the cost per decision is the same everywhere; an episode's end resets (autoreset).
 A third kind, ``trial_loop``, runs the same episodes as trials (the controller inside the
 loop, no environment), for the environment's own cost per decision. Rounds alternate
-``--repeat`` times and the best of each kind is kept. Prints the table and
-the ratio, and writes it as CSV::
+``--repeat`` times; the ratio of the best of each kind and each round's own ratio (the load
+of a shared machine changes between rounds) are printed, and the table is written as CSV::
 
     python benchmarks/env_throughput.py --out results/benchmarks/env_throughput.csv
 """
@@ -112,12 +112,18 @@ def main() -> None:
     frame = pd.DataFrame(rows)
     best = frame.groupby("kind")["decisions_per_s"].max()
     ratio = best["async_vector"] / best["single"]
+    # Each round's own ratio too: the load of a shared machine changes between rounds.
+    per_round = frame.pivot(index="round", columns="kind", values="decisions_per_s")
+    round_ratio = per_round["async_vector"] / per_round["single"]
+    frame["round_ratio"] = frame["round"].map(round_ratio.round(3))
     frame["cpus"] = os.cpu_count()
     frame["machine"] = platform.machine()
     frame["ratio_best"] = round(ratio, 3)
     print(frame.to_string(index=False))
     print(f"AsyncVectorEnv({args.envs}) / one environment: {ratio:.2f}x decisions per second "
           f"(best of {args.repeat})")  # fmt: skip
+    print(f"the same, round by round: {', '.join(f'{r:.2f}x' for r in round_ratio)} "
+          f"(median {round_ratio.median():.2f}x)")  # fmt: skip
     overhead = best["trial_loop"] / best["single"]
     print(f"trial loop without the environment / one environment: {overhead:.3f}x")
     args.out.parent.mkdir(parents=True, exist_ok=True)
