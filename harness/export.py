@@ -55,9 +55,19 @@ loads this FMU: that Python needs pythonfmu and nao-balance-harness installed (a
 package that provides the controller).
 """
 
+import sys
+
 from pythonfmu import Fmi2Slave
 
-from harness.export import ControllerAdapter
+try:
+    from harness.export import ControllerAdapter
+except ImportError as error:  # the Python that loads this FMU lacks the project
+    ControllerAdapter = None
+    MISSING = (
+        f"{{type(error).__name__}}: {{error}}. This FMU runs the controller {spec!r} in the "
+        "Python that loads it, which needs pythonfmu and nao-balance-harness installed (and "
+        "the package that provides the controller)"
+    )
 
 
 class {class_name}(Fmi2Slave):
@@ -65,6 +75,12 @@ class {class_name}(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        if ControllerAdapter is None:
+            # pythonfmu 0.7 passes the exception raised here to the host's FMI logger as a
+            # fatal message, but only when the host enabled logging (FMPy: debug_logging);
+            # stderr tells a host that did not why fmi2Instantiate failed.
+            print(f"{class_name}: fmi2Instantiate failed: {{MISSING}}", file=sys.stderr)
+            raise ImportError(MISSING)
         self.adapter = ControllerAdapter(self, {spec!r})
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
@@ -383,6 +399,7 @@ def export_controller_fmu(
     out: str | os.PathLike[str],
     *,
     project_files: Sequence[str | os.PathLike[str]] = (),
+    overwrite: bool = True,
 ) -> Path:
     """Build an FMI 2.0 co-simulation FMU of a controller; return the FMU's path.
 
@@ -391,6 +408,7 @@ def export_controller_fmu(
     ``<folder>/<name>.fmu``). ``project_files``: Python files or packages to ship inside the
     FMU (its ``resources`` folder is on ``sys.path`` at run time), for a controller that is
     not installed. The FMU is written atomically and passes :func:`fmpy.validate_fmu`.
+    ``overwrite=False`` refuses an existing file before anything is built (the CLI's default).
     """
     from fmpy.validation import validate_fmu
 
@@ -405,6 +423,9 @@ def export_controller_fmu(
     out = Path(out)
     if out.suffix.lower() != ".fmu":
         out = out / f"{ident}.fmu"
+    from harness.outputs import check_new_file
+
+    check_new_file(out, "--out", force=overwrite)
     for f in project_files:
         if not Path(f).exists():
             raise HarnessError(f"project file {f} does not exist")

@@ -60,6 +60,7 @@ from harness.component import (
     PortType,
     Status,
     Variability,
+    default_initial,
 )
 from harness.errors import HarnessError
 from harness.io import file_sha256
@@ -105,6 +106,7 @@ _ZERO = {PortType.REAL: 0.0, PortType.INTEGER: 0, PortType.BOOLEAN: False, PortT
 # fmi2GetReal of one value). The arguments must therefore have exactly the C types.
 _RAW = ctypes.CFUNCTYPE(ctypes.c_int)
 _c_double = ctypes.c_double
+_OK = Status.OK
 
 
 def _raw(function: Any) -> Any:
@@ -362,15 +364,17 @@ class FMUComponent(Component):
                 if ptype is None:
                     raise ValueError(f"type {v.type}")
                 unit = v.unit or (getattr(v.declaredType, "unit", None) or "")
+                causality, variability = Causality(v.causality), Variability(v.variability)
                 port = PortInfo(
                     name=v.name,
-                    causality=Causality(v.causality),
-                    variability=Variability(v.variability),
+                    causality=causality,
+                    variability=variability,
                     type=ptype,
                     start=_parse_start(v.start, ptype),
                     unit=unit,
                     description=v.description or "",
                     value_reference=int(v.valueReference),
+                    initial=v.initial or default_initial(causality, variability),
                 )
             except ValueError as e:
                 raise HarnessError(
@@ -430,6 +434,9 @@ class FMUComponent(Component):
             for p in self.port_list
             if p.causality is Causality.OUTPUT
         }
+
+    def output_dependencies(self) -> dict[str, tuple[str, ...]]:
+        return dict(self.feedthrough)
 
     def __repr__(self) -> str:
         return f"FMUComponent({str(self.path)!r}, name={self.name!r})"
@@ -493,10 +500,12 @@ class FMUComponent(Component):
 
     def _settable(self, name: str) -> PortInfo:
         port = self.port(name)
-        if port.causality not in (Causality.INPUT, Causality.PARAMETER):
+        if port.causality not in (Causality.INPUT, Causality.PARAMETER) and not (
+            port.start_settable
+        ):
             raise ComponentError(
                 f"component {self.name!r}: port {name!r} is an {port.causality.value}, "
-                "only inputs and parameters can be set"
+                'only inputs and parameters (and outputs with initial="exact") can be set'
             )
         return port
 
@@ -601,6 +610,54 @@ class FMUComponent(Component):
 
         return set_mixed
 
+    def make_transfer(
+        self, names: Sequence[str], target: Component, target_names: Sequence[str]
+    ) -> tuple[Callable[[], None], Callable[..., None]] | None:
+        """``(fetch, store)`` moving ``names`` into ``target_names`` of FMU ``target``.
+
+        Both calls go through one ctypes buffer the two share, so that a value crosses from
+        one FMU to the other without becoming a Python object (half the cost of a getter
+        and a setter). ``fetch`` reads this FMU's outputs into the buffer, ``store`` (which
+        ignores its argument, so that it stands where a setter stands) writes the buffer to
+        the target: fetching every transfer before storing any is the Jacobi scheme. None
+        when the target is not an FMU or the ports are not of one numeric or Boolean type.
+        """
+        if not isinstance(target, FMUComponent) or not names:
+            return None
+        sources = [self.port(n) for n in names]
+        targets = [target._settable(n) for n in target_names]
+        types = {p.type for p in sources} | {p.type for p in targets}
+        if len(types) != 1 or PortType.STRING in types:
+            return None
+        ptype = types.pop()
+        n = len(names)
+        buf = (_CTYPES[ptype] * n)()
+        size = ctypes.c_size_t(n)
+        src_vrs = (ctypes.c_uint * n)(*(p.value_reference for p in sources))
+        dst_vrs = (ctypes.c_uint * n)(*(p.value_reference for p in targets))
+        gname, sname = _GETTERS[ptype], _SETTERS[ptype]
+        get = _raw(getattr(self._load().dll, gname))
+        put = _raw(getattr(target._load().dll, sname))
+        source = self
+
+        def fetch() -> None:
+            h = source._handle
+            if h is None:
+                raise source._not_instantiated()
+            status = get(h, src_vrs, size, buf)
+            if status:
+                source._check(gname, status)
+
+        def store(_: Any = None) -> None:
+            h = target._handle
+            if h is None:
+                raise target._not_instantiated()
+            status = put(h, dst_vrs, size, buf)
+            if status:
+                target._check(sname, status)
+
+        return fetch, store
+
     # ---- status handling ------------------------------------------------------------------
     def _on_log(self, status: int, category: str, text: str) -> None:
         self.messages.append((status, category, text))
@@ -649,7 +706,9 @@ class FMUComponent(Component):
         """Raise :class:`ComponentError` for a status worse than warning."""
         st = self._status(fname, status)
         if st > Status.WARNING:
-            raise ComponentError(f"component {self.name!r}: {fname}: {self.message}", st)
+            raise ComponentError(
+                f"component {self.name!r}: {fname}: {self.message}", st, component=self.name
+            )
 
     def _not_instantiated(self) -> ComponentError:
         if self._state == _BROKEN:
@@ -773,11 +832,27 @@ class FMUComponent(Component):
             return Status.ERROR
         if status == 0:
             self.time = t + h
-            return Status.OK
+            return _OK
         st = self._status("fmi2DoStep", status)
         if st is Status.WARNING:
             self.time = t + h
+        elif st is Status.DISCARD and self._reports_terminated():
+            # FMI 2.0: discard with fmi2Terminated = true is the FMU ending the simulation
+            # (FMPy and libcosim stop there too), not a failure.
+            self.terminated = True
         return st
+
+    def _reports_terminated(self) -> bool:
+        flag = ctypes.c_int(0)
+        try:
+            status = self._fmu.dll.fmi2GetBooleanStatus(  # type: ignore[union-attr]
+                self._handle,
+                3,
+                ctypes.byref(flag),  # 3: fmi2Terminated
+            )
+        except Exception:  # an FMU without the query: an ordinary discard
+            return False
+        return status == Status.OK and bool(flag.value)
 
     def reset(self) -> None:
         """``fmi2Reset``, then every start value set again: as right after ``instantiate``."""
@@ -792,6 +867,7 @@ class FMUComponent(Component):
             return
         self._call("fmi2Reset")
         self._state = _INSTANTIATED
+        self.terminated = False
         self.message = ""
         self._error_text = None
         self.time = self.start_time
@@ -824,7 +900,8 @@ class FMUComponent(Component):
             # the instance is abandoned (and its library left loaded).
             return
         try:
-            if handle is not None and state in (_INITIALIZING, _STEPPING):
+            # FMI 2.0 allows fmi2Terminate after a step only, not in initialisation mode.
+            if handle is not None and state == _STEPPING:
                 status = fmu.dll.fmi2Terminate(handle)
                 if status > Status.WARNING:
                     log.warning(
