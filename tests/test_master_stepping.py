@@ -7,6 +7,7 @@ import pandas as pd
 import pytest
 
 from harness.errors import HarnessError
+from harness.master import Master
 from harness.scenario import Scenario
 from harness.trial import Trial, _observed_variables
 
@@ -80,3 +81,31 @@ def test_advance_needs_a_started_run() -> None:
             master.advance(1)
     finally:
         trial.close()
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_piecewise_with_a_shortened_last_step_and_an_event(algorithm: str) -> None:
+    from native_components import Gain, Lag
+
+    def build() -> tuple:
+        m = Master(step=0.25, stop=1.6, shorten_last_step=True, algorithm=algorithm)
+        m.add(Lag("L"))
+        m.add(Gain("G"))
+        m.connect("L.y", "G.u")
+        m.connect("G.y", "L.u")
+        m.set("L.y0", 1.0)
+        m.set("G.k", 0.9)
+        m.at(0.5, "L.k", 2.0)  # an event at a step where the piecewise run pauses
+        return m, m.observe(["L.y", "G.y"])
+
+    m, obs = build()
+    whole = m.run()
+    frame = obs.to_dataframe()
+    m, obs = build()
+    assert m.start_run() is None
+    for step, stage in [(0, 1), (2, 0), (2, 1), (6, 1)]:
+        assert m.advance(step, stage) is None
+    pieces = m.advance()
+    pd.testing.assert_frame_equal(frame, obs.to_dataframe(), check_exact=True)
+    assert (whole.time, whole.steps, pieces.time, pieces.steps) == (1.6, 7, 1.6, 7)
+    assert frame["time"].iloc[-1] == pytest.approx(1.6)
