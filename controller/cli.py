@@ -124,7 +124,7 @@ def dqn(
 @click.option(
     "--out",
     default=None,
-    type=click.Path(path_type=Path),
+    type=OutPath(path_type=Path),
     help="Folder for model.zip, env.json, curve.csv/png, checkpoints/ and manifest.json "
     "[default: results/train/sb3-ALGO].",
 )
@@ -153,6 +153,9 @@ def sb3(
         bar.n = done
         bar.refresh()
 
+    from harness.outputs import check_writable
+
+    check_writable(out, "--out")  # before the training, not after
     try:
         result = train_sb3(algo, settings, seed, out, envs=envs, timesteps=timesteps,
                            progress=progress)  # fmt: skip
