@@ -524,19 +524,68 @@ class Master:
 
     def run(self) -> RunResult:
         """Step from start to stop, or until a stop condition or a failing component."""
+        ended = self.start_run()
+        return ended if ended is not None else self.advance()  # type: ignore[return-value]
+
+    # A run can also be driven piecewise (an environment that hands every decision to an
+    # outside agent): start_run, then advance to chosen points; run() is exactly that, in
+    # one piece, so both give the same values.
+    def start_run(self) -> RunResult | None:
+        """Initialise (if needed), record the start and check the stop conditions; the
+        result if the run ended there, else None and :meth:`advance` continues it."""
+        self._ended: RunResult | None = None
         if not getattr(self, "_initialized", False):
             try:
                 self.initialize()
             except HarnessError:
                 raise
             except ComponentError as exc:
-                return self._failed_initialization(exc.status, str(exc))
+                return self._end(self._failed_initialization(exc.status, str(exc)))
             except Exception as exc:  # a component's bug ends the run, not the process
-                return self._failed_initialization(Status.ERROR, f"{type(exc).__name__}: {exc}")
+                return self._end(
+                    self._failed_initialization(Status.ERROR, f"{type(exc).__name__}: {exc}")
+                )
         self._initialized = False  # a new run needs a new initialisation (or a reset)
-        events = [e for e in self.events if e.time > self.start]
-        event_index = 0
-        next_event = events[0].time if events else math.inf
+        self._events_left = [e for e in self.events if e.time > self.start]
+        self._event_index = 0
+        self._position = (0, 0)
+        try:
+            for observer in self.observers:
+                observer.record(self.start)
+            stopped = self._check_stop(self.start, 0)
+        except ComponentError as exc:
+            return self._end(
+                self._failed(self._culprit(exc, None), exc.status, str(exc), self.start, 0)
+            )
+        except Exception as exc:  # a plug-in's bug ends the trial, not the sweep
+            culprit = self._culprit(exc, None)
+            return self._end(
+                self._failed(culprit, Status.ERROR, f"{type(exc).__name__}: {exc}", self.start, 0)
+            )
+        return self._end(stopped) if stopped is not None else None
+
+    def _end(self, result: RunResult) -> RunResult:
+        self._ended = result
+        return result
+
+    @property
+    def position(self) -> tuple[int, int]:
+        """Where a started run stands: (step, index in :attr:`order` of the next component)."""
+        return self._position
+
+    def advance(self, until_step: int | None = None, until_stage: int = 0) -> RunResult | None:
+        """Continue a started run up to step ``until_step`` (default: the stop time), and
+        within that step up to (not including) the component at ``until_stage`` of
+        :attr:`order`; the result if the run ended on the way, else None."""
+        if not hasattr(self, "_position"):
+            raise HarnessError("advance() needs a started run: call start_run() first")
+        if self._ended is not None:
+            return self._ended
+        target = (self.n_steps, 0) if until_step is None else (until_step, until_stage)
+        n, first = self._position
+        events = self._events_left
+        event_index = self._event_index
+        next_event = events[event_index].time if event_index < len(events) else math.inf
         h = self.step
         start = self.start
         stop = self.stop
@@ -564,46 +613,52 @@ class Master:
         records = [o.record for o in recording]
         # The shortened last step, if any (n == -1 never happens).
         last = self.n_steps - 1 if self.last_step != h else -1
+        whole = len(plan)
         component: Component | None = None
-        t, n = start, 0
+        t = start + n * h
         try:
-            for observer in observers:
-                observer.record(start)
-            stopped = self._check_stop(start, 0)
-            if stopped is not None:
-                return stopped
-            for n in range(self.n_steps):
+            while n < self.n_steps and (n, first) < target:
                 t = start + n * h
                 if n == last:
                     h = self.last_step
-                while next_event <= t + tolerance:
-                    e = events[event_index]
-                    component = components[e.component]
-                    component.set_value(e.port, e.value)
-                    event_index += 1
-                    next_event = events[event_index].time if event_index < len(events) else math.inf
+                if first == 0:
+                    while next_event <= t + tolerance:
+                        e = events[event_index]
+                        component = components[e.component]
+                        component.set_value(e.port, e.value)
+                        event_index += 1
+                        next_event = (
+                            events[event_index].time if event_index < len(events) else math.inf
+                        )
+                    if jacobi:
+                        component = None
+                        if buffered:  # FMU to FMU: fetch into the shared buffers, then store
+                            for fetch in getters:
+                                fetch()
+                            for store in setters:
+                                store()
+                        else:
+                            values = [getter() for getter in getters]
+                            for setter, v in zip(setters, values, strict=True):
+                                setter(v)
+                # a pause within this step: only the components before it step now
+                upto = target[1] if n == target[0] else whole
+                partial = first or upto < whole
                 if jacobi:
-                    component = None
-                    if buffered:  # FMU to FMU: fetch into the shared buffers, then store
-                        for fetch in getters:
-                            fetch()
-                        for store in setters:
-                            store()
-                    else:
-                        values = [getter() for getter in getters]
-                        for setter, v in zip(setters, values, strict=True):
-                            setter(v)
-                    for component, do_step in steppers:
+                    for component, do_step in steppers[first:upto] if partial else steppers:
                         status = do_step(t, h)
                         if status > warning:
-                            return self._step_failed(component, status, t, n)
+                            return self._end(self._step_failed(component, status, t, n))
                 else:
-                    for component, do_step, moves in plan:
+                    for component, do_step, moves in plan[first:upto] if partial else plan:
                         for getter, setter in moves:
                             setter(getter())
                         status = do_step(t, h)
                         if status > warning:
-                            return self._step_failed(component, status, t, n)
+                            return self._end(self._step_failed(component, status, t, n))
+                if upto < whole:  # paused within the step
+                    first = upto
+                    break
                 t_next = start + (n + 1) * h if n != last else stop
                 for record in records:
                     record(t_next)
@@ -613,15 +668,24 @@ class Master:
                 if has_stop:
                     stopped = self._check_stop(t_next, n + 1)
                     if stopped is not None:
-                        return stopped
+                        return self._end(stopped)
+                n, first = n + 1, 0
         except ComponentError as exc:
             # A step, an event or a transfer (getter or setter) failed: the run ends here and
             # what was recorded so far stays valid.
-            return self._failed(self._culprit(exc, component), exc.status, str(exc), t, n)
+            return self._end(
+                self._failed(self._culprit(exc, component), exc.status, str(exc), t, n)
+            )
         except Exception as exc:  # a plug-in's bug ends the trial, not the sweep
             culprit = self._culprit(exc, component)
-            return self._failed(culprit, Status.ERROR, f"{type(exc).__name__}: {exc}", t, n)
-        return RunResult(Status.OK, self.stop, "stop time", steps=self.n_steps)
+            return self._end(
+                self._failed(culprit, Status.ERROR, f"{type(exc).__name__}: {exc}", t, n)
+            )
+        self._position = (n, first)
+        self._event_index = event_index
+        if n >= self.n_steps:
+            return self._end(RunResult(Status.OK, self.stop, "stop time", steps=self.n_steps))
+        return None
 
     def _culprit(self, exc: Exception, component: Component | None) -> str:
         named = getattr(exc, "component", "")
