@@ -28,6 +28,7 @@ for that episode (:data:`SCENARIO_OPTIONS`).
 from __future__ import annotations
 
 import math
+import os
 from typing import Any
 
 import gymnasium as gym
@@ -324,13 +325,23 @@ class PlatformBalanceEnv(gym.Env):
 
 def env_fns(n: int, **settings: Any) -> list[Any]:
     """``n`` environment factories for a vector environment (``AsyncVectorEnv``,
-    ``SubprocVecEnv``), each pinned to its own CPU of this process's set, in turn."""
+    ``SubprocVecEnv``), each pinned to its own CPU of this process's set, in turn.
+
+    Only a factory called in another process (a vector environment's worker) pins it: the
+    vector environment also calls one here, for the spaces, and pinning this process would
+    leave the caller (and a learner in it) on one CPU for good.
+    """
     from functools import partial
 
     from harness.sweeps.executors import local_cpus
 
     cpus = local_cpus() or [None]
-    return [partial(PlatformBalanceEnv, **settings, cpu=cpus[i % len(cpus)]) for i in range(n)]
+    here = os.getpid()
+    return [partial(_worker_env, here, cpus[i % len(cpus)], settings) for i in range(n)]
+
+
+def _worker_env(creator: int, cpu: int | None, settings: dict[str, Any]) -> PlatformBalanceEnv:
+    return PlatformBalanceEnv(**settings, cpu=cpu if os.getpid() != creator else None)
 
 
 def scale_state(state: np.ndarray, cop_desired: tuple[float, float]) -> np.ndarray:

@@ -213,3 +213,24 @@ def test_sb3_subproc_vec_env_trains_a_few_steps(tmp_path) -> None:
         assert model.num_timesteps >= 32
     finally:
         vec.close()
+
+
+def test_env_fns_pin_the_workers_and_leave_the_caller_free() -> None:
+    """A vector environment calls one factory in the caller's process (for the spaces): that
+    one must not pin the caller, while each worker runs on its own CPU."""
+    import os
+
+    from gymnasium.vector import AsyncVectorEnv
+
+    from harness.envs import env_fns
+
+    before = os.sched_getaffinity(0)
+    envs = AsyncVectorEnv(env_fns(2, duration=0.5), context="spawn")
+    try:
+        assert os.sched_getaffinity(0) == before
+        pids = [p.pid for p in envs.processes]
+        masks = [os.sched_getaffinity(pid) for pid in pids]
+        if len(before) >= 2:
+            assert all(len(m) == 1 for m in masks) and masks[0] != masks[1], masks
+    finally:
+        envs.close()
