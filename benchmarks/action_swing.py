@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from harness.io import write_csv_atomic
+from harness.common.io import write_csv_atomic
 
 STEP = 0.01
 SPREADS = (0.01, 0.05, 0.1, 0.2, 0.3)
@@ -32,7 +32,7 @@ def swing(
     plant, family: int, axis: int, action: float, spread: float, duration: float = 1.0
 ) -> dict:
     from controller.ik import IKFamily, ik_targets
-    from harness.component import Status
+    from harness.cosim.component import Status
 
     plant.reset()
     plant.setup_experiment(0.0)
@@ -68,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--action", type=float, default=0.02, help="change (rad)")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="CSV file")
     args = parser.parse_args(argv)
-    from harness.plant import PlantComponent
+    from harness.robot.plant import PlantComponent
 
     plant = PlantComponent()
     plant.instantiate()

@@ -33,7 +33,7 @@ import pandas as pd
 import torch
 
 from controller.dqn_lambda import DQNConfig, DQNLambda
-from harness.io import write_csv_atomic
+from harness.common.io import write_csv_atomic
 
 DEFAULT_OUT = Path("results/benchmarks/dqn_speed.csv")
 FIELDS = ("what", "setting", "count", "repeats", "median", "min", "unit", "ratio_to_hgp")
@@ -104,8 +104,8 @@ def bench_closed_loop(episodes: int) -> list[dict]:
 
 
 def _recorded_states() -> np.ndarray:
-    from harness.scenario import Scenario
-    from harness.trial import run_trial
+    from harness.trials.scenario import Scenario
+    from harness.trials.trial import run_trial
 
     result = run_trial("ankle-pd", Scenario(fx=0.0333, fy=0.0333, mx=20, my=20, duration=10.0))
     ts = result.timeseries

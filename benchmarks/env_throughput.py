@@ -1,6 +1,6 @@
 """Environment throughput: decisions per second of one PlatformBalance-v0 against
 ``gymnasium.vector.AsyncVectorEnv`` of 2 (one plant per process, each on its own CPU:
-``harness.envs.env_fns``), measured side by side.
+``harness.trials.envs.env_fns``), measured side by side.
 
 Each round steps one environment for ``--steps`` decisions in this process, then the vector
 environment of ``--envs`` for ``--steps`` vector steps (``--envs`` decisions each), both
@@ -27,7 +27,7 @@ import numpy as np
 import pandas as pd
 
 from controller.ik import NO_CHANGE
-from harness.envs import PlatformBalanceEnv, env_fns
+from harness.trials.envs import PlatformBalanceEnv, env_fns
 
 SETTINGS = {"mx": 5.0, "my": 5.0, "duration": 10.0}
 
@@ -57,8 +57,8 @@ def trial_loop(steps: int) -> float:
     """The same episodes run by the trial itself (no environment): what a controller inside
     the loop, as DQN(λ)'s learner is, pays per decision."""
     from controller.external import ExternalActionController
-    from harness.scenario import Scenario
-    from harness.trial import Trial
+    from harness.trials.scenario import Scenario
+    from harness.trials.trial import Trial
 
     trial = Trial("hold")
     trial.controller = ExternalActionController(name="controller")  # holds the no-change action

@@ -7,7 +7,7 @@ axes, 10 ms communication step):
 * the plant alone, driven through its protocol with the joints held (``plant_speed.py``'s
   default setting);
 * the trial loop (platform, plant, sensors with the Kalman filter, controller, master,
-  observers: :meth:`harness.trial.Trial.run`) with ``hold``, ``ankle-pd`` and ``hgp-dqn``
+  observers: :meth:`harness.trials.trial.Trial.run`) with ``hold``, ``ankle-pd`` and ``hgp-dqn``
   (greedy on its pretrained network), each with the per-step time series recorded and
   without it (then only the summary's variables are recorded);
 * the start-up of ``harness evaluate`` (a new process for a one-step trial, with the
@@ -41,7 +41,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from harness.io import write_csv_atomic
+from harness.common.io import write_csv_atomic
 
 STEP = 0.01  # s, the NAO control cycle = communication step
 DEFAULT_OUT = Path("results/benchmarks/loop_speed.csv")
@@ -67,9 +67,9 @@ INPUTS = ("platform_roll", "platform_pitch", "platform_roll_rate", "platform_pit
 
 def plant_alone(duration: float) -> dict[str, float]:
     """One run of the plant alone, joints held (as ``plant_speed.py`` default)."""
-    from harness.component import Status
-    from harness.plant import PlantComponent
-    from harness.platform_profiles import SinusoidProfile
+    from harness.cosim.component import Status
+    from harness.robot.plant import PlantComponent
+    from harness.robot.profiles import SinusoidProfile
 
     profile = SinusoidProfile.from_degrees(mx_deg=5.0, fx=0.0333, my_deg=5.0, fy=0.0333)
     plant = PlantComponent()
@@ -99,8 +99,8 @@ class TrialRunner:
     """One reusable closed loop per controller (as a sweep worker keeps it)."""
 
     def __init__(self, controller: str, duration: float) -> None:
-        from harness.scenario import Scenario
-        from harness.trial import Trial, desired_cop
+        from harness.trials.scenario import Scenario
+        from harness.trials.trial import Trial, desired_cop
 
         desired_cop(STEP)
         self.trial = Trial(controller)

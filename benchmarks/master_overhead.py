@@ -17,8 +17,8 @@ Variants (``observer``: the three outputs recorded at every step, or none):
   preallocated buffers: the floor, the FMUs' own cost;
 * ``bare-fmpy``: the same loop with FMPy's ``FMU2Slave`` API (what a user writes without a
   master);
-* ``master jacobi`` / ``master jacobi + observer``: :class:`harness.master.Master` with the
-  FMUs as :class:`harness.fmu.FMUComponent`, without and with an :class:`Observer` of the
+* ``master jacobi`` / ``master jacobi + observer``: :class:`harness.cosim.master.Master` with the
+  FMUs as :class:`harness.cosim.fmu.FMUComponent`, without and with an :class:`Observer` of the
   three outputs;
 * ``master gauss-seidel``: the master's default scheme (a different delay on the chain: not
   like for like, listed for reference);
@@ -79,7 +79,7 @@ def build_fmus(folder: Path) -> dict[str, Path]:
 
 
 def native_components() -> tuple:
-    from harness.component import Component, Port, Status
+    from harness.cosim.component import Component, Port, Status
 
     class Source(Component):
         direct_feedthrough = False
@@ -135,7 +135,7 @@ PARAMETERS = {
 def run_master(
     components: list, steps: int, algorithm: str, observe: bool = False
 ) -> tuple[float, float]:
-    from harness.master import Master
+    from harness.cosim.master import Master
 
     m = Master(step=H, stop=steps * H, algorithm=algorithm)
     for c in components:
@@ -165,7 +165,7 @@ def master_fmu(
     algorithm: str, observe: bool = False
 ) -> Callable[[int, dict[str, Path]], tuple[float, float]]:
     def run(steps: int, paths: dict[str, Path]) -> tuple[float, float]:
-        from harness.fmu import FMUComponent
+        from harness.cosim.fmu import FMUComponent
 
         comps = [FMUComponent(paths[kind], name=name) for name, kind in _NAMES.items()]
         return run_master(comps, steps, algorithm, observe)

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from harness.io import write_csv_atomic
+from harness.common.io import write_csv_atomic
 
 STEP = 0.01  # s, the NAO control cycle = communication step
 DEFAULT_OUT = Path("results/benchmarks/plant_speed.csv")
@@ -55,9 +55,9 @@ INPUTS = ("platform_roll", "platform_pitch", "platform_roll_rate", "platform_pit
 
 
 def _one_run(fine: bool, duration: float) -> dict[str, float]:
-    from harness.component import Status
-    from harness.plant import PlantComponent
-    from harness.platform_profiles import SinusoidProfile
+    from harness.cosim.component import Status
+    from harness.robot.plant import PlantComponent
+    from harness.robot.profiles import SinusoidProfile
 
     profile = SinusoidProfile.from_degrees(mx_deg=5.0, fx=0.0333, my_deg=5.0, fy=0.0333)
     plant = PlantComponent(fine=fine)
@@ -134,8 +134,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     if "exudyn" not in sys.modules:
-        sys.exudynFast = args.exudyn == "fast"  # read by harness.exudyn_loader
-    from harness.exudyn_loader import FAST
+        sys.exudynFast = args.exudyn == "fast"  # read by harness.robot.exudyn_loader
+    from harness.robot.exudyn_loader import FAST
 
     cpu = args.cpu if args.cpu is not None else min(os.sched_getaffinity(0))
     os.sched_setaffinity(0, {cpu})  # one core for the whole process, before any thread starts

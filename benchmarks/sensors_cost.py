@@ -26,11 +26,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from harness.component import Component
-from harness.io import write_csv_atomic
-from harness.nao import JOINTS, STANDING_POSTURE
-from harness.sensors import INPUTS, SensorsComponent
-from harness.spec import spec_ports
+from harness.common.io import write_csv_atomic
+from harness.cosim.component import Component
+from harness.cosim.spec import spec_ports
+from harness.robot.nao import JOINTS, STANDING_POSTURE
+from harness.sensing.sensors import INPUTS, SensorsComponent
 
 STEP = 0.01  # s, the control step
 DEFAULT_OUT = Path("results/benchmarks/sensors_cost.csv")
@@ -106,8 +106,8 @@ def _synthetic_rows(steps: int) -> np.ndarray:
 
 def _plant_loop(duration: float) -> tuple[list[float], list[float], np.ndarray]:
     """Platform -> plant -> sensors for ``duration`` s at 0.0333 Hz, 5 deg, joints held."""
-    from harness.plant import PlantComponent
-    from harness.platform import PlatformComponent
+    from harness.robot.plant import PlantComponent
+    from harness.robot.platform import PlatformComponent
 
     platform = PlatformComponent.sinusoid(
         fx=0.0333, fy=0.0333, mx_deg=5.0, my_deg=5.0, name="platform"
@@ -165,8 +165,8 @@ def main(argv: list[str] | None = None) -> int:
 
     rows_out: list[dict[str, object]] = []
     try:
-        importlib.import_module("harness.plant")
-        importlib.import_module("harness.platform")
+        importlib.import_module("harness.robot.plant")
+        importlib.import_module("harness.robot.platform")
 
         have_plant = True
     except ImportError as exc:

@@ -41,7 +41,7 @@ about 2 to that edge in gain and in T. k_p and k_d came out at 0: k_p = 1 rad/m 
 20°, and k_d = ±0.005 s on the filtered ankle rate raised the mean CoP error under 20° of
 pitch from 4.0 to 5.9-6.3 mm, because with stiff position servos the ankle rate carries the
 controller's own motion plus encoder noise, which the rate term feeds back into the targets.
-Measured result (tests/test_controllers.py): at 20° roll and pitch, 0.0333 Hz, ten seeds,
+Measured result (tests/controller/test_controllers.py): at 20° roll and pitch, 0.0333 Hz, ten seeds,
 ``hold`` falls in every seed at 4.0 s and ``ankle-pd`` stands in every seed with a mean CoP
 error of 21.8 mm, most of it the roll that the hip-roll limit (0.379 rad of lean) leaves
 uncompensated. Above about 0.15 Hz the loop (crossover about 2 rad/s, set by the zero)
@@ -60,8 +60,8 @@ import numpy as np
 from controller.base import Controller
 from controller.discrete import ik_family
 from controller.ik import IK_PORT, AnkleOffset, IKFamily, ik_targets, offset_limits
-from harness.component import Port, PortInfo
-from harness.spec import ports_from_spec
+from harness.cosim.component import Port, PortInfo
+from harness.cosim.spec import ports_from_spec
 
 # Sign of the offset change that moves the CoP back, per axis (pitch, roll): see above.
 SIGNS = np.array([1.0, -1.0])

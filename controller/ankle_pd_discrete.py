@@ -6,8 +6,8 @@ discrete action (11 levels per axis, :data:`controller.ik.ACTION_LEVELS`) that b
 accumulated offset nearest to the law's command. It answers one question about the action
 space that the learned controllers (``hgp``, ``hgp-dqn``, ``dqn``) share: can a policy that
 may only change the ankle offset by 0, ±0.02, ..., ±0.1 rad per decision balance the robot?
-On the plant it does (tests/test_ankle_pd_discrete.py): the limits of the learned controllers
-are their policies', not their actions'.
+On the plant it does (tests/controller/test_ankle_pd_discrete.py): the limits of the learned
+controllers are their policies', not their actions'.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import numpy as np
 from controller.ankle_pd import DEFAULT_GAINS, AnklePDGains, AnklePDLaw, gain_ports
 from controller.discrete import DECISION_PORTS, DiscreteActionController
 from controller.ik import ACTION_LEVELS, IK_PORT
-from harness.spec import ports_from_spec
+from harness.cosim.spec import ports_from_spec
 
 
 class DiscreteAnklePDController(DiscreteActionController):

@@ -66,9 +66,9 @@ from typing import ClassVar
 
 import numpy as np
 
-from harness.component import Component, ComponentError, Status
-from harness.nao import JOINTS, STANDING_POSTURE
-from harness.spec import ports_from_spec
+from harness.cosim.component import Component, ComponentError, Status
+from harness.cosim.spec import ports_from_spec
+from harness.robot.nao import JOINTS, STANDING_POSTURE
 
 STATE_INPUTS: tuple[str, ...] = ("cop_x", "cop_y", "q_ap", "qd_ap", "q_ar", "qd_ar")
 

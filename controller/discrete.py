@@ -36,8 +36,8 @@ import numpy as np
 
 from controller.base import Controller
 from controller.ik import ACTIONS, IK_PORT, AnkleOffset, IKFamily, ik_targets
-from harness.component import Port, PortInfo
-from harness.spec import ports_from_spec
+from harness.cosim.component import Port, PortInfo
+from harness.cosim.spec import ports_from_spec
 
 DECISION_INTERVAL = 0.1  # s, default: see docs/decisions.md, "A decision interval"
 

@@ -29,8 +29,8 @@ import torch
 from controller.discrete import DiscreteActionController
 from controller.dqn_lambda import ActionSets, DQNConfig, QNetwork, greedy_action
 from controller.dqn_train import WEIGHTS_FORMAT, WEIGHTS_VERSION
-from harness.errors import HarnessError
-from harness.io import file_sha256
+from harness.common.errors import HarnessError
+from harness.common.io import file_sha256
 
 PRETRAINED = Path(__file__).resolve().parent / "pretrained"
 

@@ -16,7 +16,7 @@ together as Algorithm 2 does:
   target network: this refresh is what keeps the targets stable (Daley & Amato 2019).
 
 The agent is a controller component (:class:`LearningController`) inside the harness's own
-closed loop (:class:`harness.trial.Trial`): the plant, sensors and master that every other
+closed loop (:class:`harness.trials.trial.Trial`): the plant, sensors and master that every other
 controller meets. :mod:`controller.dqn_train` runs the episodes, writes curves and
 checkpoints.
 """
@@ -34,9 +34,9 @@ from torch import nn
 
 from controller.discrete import DiscreteActionController
 from controller.ik import ACTIONS
-from harness.errors import HarnessError
-from harness.reward import PSI, REWARD_FALL, REWARD_STABLE, rewards
-from harness.reward import in_stable_region as stable_region
+from harness.common.errors import HarnessError
+from harness.trials.reward import PSI, REWARD_FALL, REWARD_STABLE, rewards
+from harness.trials.reward import in_stable_region as stable_region
 
 N_ACTIONS = len(ACTIONS)
 # Fixed input scaling of the Q-network: the CoP error (m) and the ankle angles (rad) and
@@ -94,7 +94,7 @@ class DQNConfig:
         return self.epsilon_start + frac * (self.epsilon_end - self.epsilon_start)
 
 
-# ---- reward (paper, Section 4.1; harness/reward.py) -------------------------------------------
+# ---- reward (paper, Section 4.1; harness/trials/reward.py) ------------------------------
 def in_stable_region(state: np.ndarray, cop_desired: tuple[float, float]) -> bool:
     """Whether the CoP of S is inside the stable region S_s around the desired CoP."""
     return bool(stable_region(state[0] - cop_desired[0], state[1] - cop_desired[1]))

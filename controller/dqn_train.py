@@ -1,8 +1,8 @@
 """``harness train dqn``: DQN(λ) episodes on the co-simulated robot, curves and checkpoints.
 
-Every episode is one closed-loop run of the harness (:class:`harness.trial.Trial`:
+Every episode is one closed-loop run of the harness (:class:`harness.trials.trial.Trial`:
 platform -> plant -> sensors -> controller through the co-simulation master), stepped one
-decision at a time as the Gymnasium environment :class:`harness.envs.PlatformBalanceEnv`,
+decision at a time as the Gymnasium environment :class:`harness.trials.envs.PlatformBalanceEnv`,
 the one way every learner steps the loop: the agent acts on the state the controller reads,
 and the environment's controller applies its action. An episode ends at a fall or after
 ``episode_length_s``; then robot and platform are reset to their initial state (FMI reset),
@@ -39,8 +39,8 @@ import torch
 
 from controller.discrete import DECISION_INTERVAL
 from controller.dqn_lambda import DQNConfig, DQNLambda
-from harness.errors import HarnessError
-from harness.io import file_sha256, write_csv_atomic, write_json_atomic
+from harness.common.errors import HarnessError
+from harness.common.io import file_sha256, write_csv_atomic, write_json_atomic
 
 log = logging.getLogger(__name__)
 
@@ -164,7 +164,7 @@ def _torch_save_atomic(payload: dict[str, Any], path: Path) -> Path:
 
 # ---- one episode ---------------------------------------------------------------------------------
 def run_episode(env: Any, agent: DQNLambda, seed: int) -> dict[str, Any]:
-    """One training episode on the environment (:class:`harness.envs.PlatformBalanceEnv`,
+    """One training episode on the environment (:class:`harness.trials.envs.PlatformBalanceEnv`,
     the trial loop paused at each decision); returns its curve row (without wall time)."""
     steps_before = agent.steps
     rewards_before = agent.reward_total
@@ -253,8 +253,8 @@ def _train(
     settings: dict[str, Any],
     progress: Callable[[int, int], None] | None,
 ) -> TrainResult:
-    from harness.envs import PlatformBalanceEnv
-    from harness.trial import CONTROL_STEP, desired_cop
+    from harness.trials.envs import PlatformBalanceEnv
+    from harness.trials.trial import CONTROL_STEP, desired_cop
 
     checkpoint = out / "checkpoint.pt"
     cop_d = desired_cop(CONTROL_STEP)
@@ -299,7 +299,7 @@ def _train(
     _save_checkpoint(checkpoint, agent, settings, rows)
     curve = pd.DataFrame(rows, columns=list(CURVE_COLUMNS))
     write_csv_atomic(curve, out / "curve.csv")
-    from harness.plots import learning_curve
+    from harness.reports.plots import learning_curve
 
     learning_curve(curve, out / "curve.png", title=_title(profile))
     command = _command(profile, seed)

@@ -1,6 +1,6 @@
 """A controller whose every decision is made outside the loop (a Gymnasium agent).
 
-The environment (:mod:`harness.envs`) pauses the master just before this controller's step
+The environment (:mod:`harness.trials.envs`) pauses the master just before this controller's step
 of a decision, reads the filtered state the controller is about to see, asks the agent and
 hands the answer over with :meth:`ExternalActionController.set_next`; the controller then
 applies it through the same ramp, offset and IK as every discrete-action controller

@@ -19,7 +19,7 @@ import numpy as np
 
 from controller.discrete import DiscreteActionController
 from controller.ik import ACTIONS
-from harness.errors import HarnessError
+from harness.common.errors import HarnessError
 
 if TYPE_CHECKING:
     from gp.table import ActionTable

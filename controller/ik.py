@@ -30,9 +30,9 @@ from functools import cache
 
 import numpy as np
 
-from harness.component import Port
-from harness.nao import JOINTS, STANDING_POSTURE, joint_limits
-from harness.urdf import load_urdf
+from harness.cosim.component import Port
+from harness.robot.nao import JOINTS, STANDING_POSTURE, joint_limits
+from harness.robot.urdf import load_urdf
 
 ACTION_LIMIT = 0.1  # rad, largest |Δq| of an action (paper: 11 levels in [-0.1, 0.1])
 ACTION_LEVELS = np.linspace(-ACTION_LIMIT, ACTION_LIMIT, 11)
@@ -124,7 +124,7 @@ def ik_targets(
     """The 10 joint targets (rad) of ankle offset [o_p, o_r] (rad) in an IK family.
 
     The offset is clipped to the family's box first, as a whole, so that the joints of an
-    axis move together; the zero offset is :data:`harness.nao.STANDING_POSTURE`.
+    axis move together; the zero offset is :data:`harness.robot.nao.STANDING_POSTURE`.
     """
     o_p, o_r = clip_offset(float(offset_pitch), float(offset_roll), family)
     if IKFamily(family) is IKFamily.LEVEL:

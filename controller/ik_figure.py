@@ -18,7 +18,7 @@ import numpy as np
 
 from controller.ik import IKFamily, ik_targets
 from controller.ik_level import LEG, correction, link_poses
-from harness.plant_initial import platform_rotation
+from harness.robot.initial import platform_rotation
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure

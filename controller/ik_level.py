@@ -38,7 +38,7 @@ to the left, as before, and a balance controller's offset follows the platform's
    is computed exactly on a 1° grid of offsets and interpolated (:func:`correction`),
    so that the targets are continuous in o: a controller never sees a jump.
 
-Everything comes from the URDF the plant is built from (:mod:`harness.plant_geometry`); the
+Everything comes from the URDF the plant is built from (:mod:`harness.robot.geometry`); the
 zero offset gives the standing posture exactly.
 """
 
@@ -52,8 +52,8 @@ from typing import Any
 import numpy as np
 
 from controller.ik import LIMITS
-from harness.nao import JOINTS, STANDING_POSTURE
-from harness.urdf import load_urdf
+from harness.robot.nao import JOINTS, STANDING_POSTURE
+from harness.robot.urdf import load_urdf
 
 # The widest offset the IK is asked for: beyond 45° no posture of this model stands.
 OFFSET_BOUND = math.radians(45.0)
@@ -81,7 +81,7 @@ class LegGeometry:
 
 
 def _leg_geometry() -> LegGeometry:
-    from harness.plant_geometry import standing_geometry
+    from harness.robot.geometry import standing_geometry
 
     urdf = load_urdf()
     geo = standing_geometry()
@@ -398,7 +398,7 @@ def level_targets(offset_pitch: float, offset_roll: float) -> dict[str, float]:
 def link_poses(targets: dict[str, float]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Pose (R, p) in the platform frame of every URDF link of a posture whose left sole
     lies flat where it stands (forward kinematics; used by the tests and the figure)."""
-    from harness.plant_geometry import ARMS_DOWN
+    from harness.robot.geometry import ARMS_DOWN
 
     urdf = load_urdf()
     angles = {**ARMS_DOWN, **STANDING_POSTURE}

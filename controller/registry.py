@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from importlib.metadata import entry_points
 
-from harness.errors import HarnessError
+from harness.common.errors import HarnessError
 
 ENTRY_POINT_GROUP = "nao_harness.controllers"
 
@@ -58,13 +58,14 @@ def load_class(name: str) -> type:
 
 def _check_api(name: str, target: str, origin: str, cls: object) -> None:
     """A plug-in's entry point must name a component class of kind controller."""
-    from harness.component import Component
+    from harness.cosim.component import Component
 
     if not (isinstance(cls, type) and issubclass(cls, Component)):
         raise HarnessError(
             f"controller {name!r} (entry point {target!r} of {origin}) is {cls!r}, not a "
             "controller class; the entry point must name a subclass of "
-            "controller.base.Controller (or of harness.component.Component of kind controller)"
+            "controller.base.Controller (or of harness.cosim.component.Component of kind "
+            "controller)"
         )
 
 

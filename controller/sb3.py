@@ -7,7 +7,7 @@
 
 At each decision (:mod:`controller.discrete`) the model's deterministic action on the
 observation the environment gave it in training (the filtered state S, or
-:func:`harness.envs.scale_state` of it) is turned into the change per decision exactly as
+:func:`harness.trials.envs.scale_state` of it) is turned into the change per decision exactly as
 the environment does, so a model acts here as it did there. Loading uses SB3's own
 ``load``: a model file is trusted code (a pickle), as any SB3 model is; load only models
 you made or trust.
@@ -23,7 +23,7 @@ import numpy as np
 
 from controller.discrete import DiscreteActionController
 from controller.ik import ACTION_LIMIT, ACTIONS
-from harness.errors import HarnessError
+from harness.common.errors import HarnessError
 
 PRETRAINED = Path(__file__).resolve().parent / "pretrained"
 PREFIX = "sb3:"
@@ -69,7 +69,7 @@ class SB3Controller(DiscreteActionController):
         self._discrete = self.settings.get("action_space") == "discrete"
 
     def change(self, t: float, state: np.ndarray) -> np.ndarray:
-        from harness.envs import scale_state
+        from harness.trials.envs import scale_state
 
         obs = scale_state(state, self.cop_desired) if self._scaled else state.astype(np.float32)
         action, _ = self.model.predict(obs, deterministic=True)

@@ -1,6 +1,6 @@
 """``harness train sb3``: a Stable-Baselines3 agent (SAC, PPO or DQN) on PlatformBalance-v0.
 
-The agent trains on :class:`harness.envs.PlatformBalanceEnv`, the trial loop itself, with
+The agent trains on :class:`harness.trials.envs.PlatformBalanceEnv`, the trial loop itself, with
 the scenario of ``harness train dqn`` (0.0333 Hz, 20° on both axes, episodes of at most
 30 s) and the scaled observation. SAC and PPO act through the ``Box`` action (the change
 per decision), DQN through the paper's 121 actions.
@@ -32,8 +32,8 @@ import numpy as np
 import pandas as pd
 
 from controller.dqn_train import CURVE_COLUMNS
-from harness.errors import HarnessError
-from harness.io import file_sha256, write_csv_atomic, write_json_atomic
+from harness.common.errors import HarnessError
+from harness.common.io import file_sha256, write_csv_atomic, write_json_atomic
 
 ALGORITHMS = ("sac", "ppo", "dqn")
 ENV_FILE = "env.json"
@@ -151,7 +151,7 @@ def train_sb3(
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    from harness.envs import PlatformBalanceEnv, env_fns
+    from harness.trials.envs import PlatformBalanceEnv, env_fns
 
     settings = env_settings(algo, profile)
     out.mkdir(parents=True, exist_ok=True)
@@ -192,7 +192,7 @@ def train_sb3(
     )
     curve = pd.DataFrame(rows, columns=list(CURVE_COLUMNS))
     write_csv_atomic(curve, out / "curve.csv")
-    from harness.plots import learning_curve
+    from harness.reports.plots import learning_curve
 
     learning_curve(curve, out / "curve.png", title=_title(algo, profile))
     command = f"harness train sb3 --algo {algo} --profile {profile.name} --seed {seed}"
@@ -226,7 +226,7 @@ def train_sb3(
 
 
 def save_model(model: Any, out: Path | str, env: Any) -> Path:
-    """Save an SB3 model trained on a :class:`~harness.envs.PlatformBalanceEnv` (``env``, or
+    """Save an SB3 model trained on a :class:`~harness.trials.envs.PlatformBalanceEnv` (``env``, or
     a wrapper of it) as ``out/model.zip`` with the ``env.json`` the ``sb3:`` controller reads;
     for models trained by a script of one's own."""
     algo = type(model).__name__.lower()

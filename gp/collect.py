@@ -1,6 +1,6 @@
 """Training data for layer 1: random discrete actions on the co-simulated robot (paper 4.1).
 
-Every episode is one closed-loop run of the real harness loop (:class:`harness.trial.Trial`:
+Every episode is one closed-loop run of the real harness loop (:class:`harness.trials.trial.Trial`:
 platform -> plant -> sensors -> controller through the co-simulation master) with the
 data-collection controller :class:`RandomActionController` in the controller's place. An
 episode ends at a fall (the plant's ``fallen`` output stops the master) or after
@@ -43,8 +43,8 @@ import numpy as np
 
 from controller.discrete import DECISION_INTERVAL, DiscreteActionController
 from controller.ik import ACTIONS
-from harness.errors import HarnessError
-from harness.io import write_json_atomic, write_npz_atomic
+from harness.common.errors import HarnessError
+from harness.common.io import write_json_atomic, write_npz_atomic
 
 TRANSITIONS_FORMAT = "nao-harness-hgp-transitions"
 STATE_COLUMNS = ("sensors.q_ap", "sensors.qd_ap", "sensors.q_ar", "sensors.qd_ar")
@@ -227,8 +227,8 @@ def collect(
     progress: Callable[[int, int], None] | None = None,
 ) -> Transitions:
     """Run ``settings.episodes`` episodes on the plant and return their tuples."""
-    from harness.scenario import Scenario
-    from harness.trial import Trial, desired_cop
+    from harness.trials.scenario import Scenario
+    from harness.trials.trial import Trial, desired_cop
 
     rng = np.random.default_rng(np.random.SeedSequence([seed, 0x5CE]))
     trial = Trial("hold")  # the loop of a trial; its controller is replaced below

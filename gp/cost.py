@@ -23,8 +23,8 @@ from dataclasses import dataclass
 
 import torch
 
-from harness.errors import HarnessError
-from harness.reward import STABLE_HALF_WIDTHS_M as STABLE_HALF_WIDTHS
+from harness.common.errors import HarnessError
+from harness.trials.reward import STABLE_HALF_WIDTHS_M as STABLE_HALF_WIDTHS
 
 
 @dataclass(frozen=True)

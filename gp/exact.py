@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import torch
 
-from harness.errors import HarnessError
+from harness.common.errors import HarnessError
 
 DTYPE = torch.float64
 # Relative jitter added to the diagonal before a Cholesky factorisation (times σ_f²); raised

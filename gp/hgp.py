@@ -41,7 +41,7 @@ from gp.exact import (
     se_ard_kernel,
 )
 from gp.table import ActionTable, ReductionRule, reduce_actions
-from harness.errors import HarnessError
+from harness.common.errors import HarnessError
 
 
 @dataclass(frozen=True)

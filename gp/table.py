@@ -34,8 +34,8 @@ from typing import Any
 
 import numpy as np
 
-from harness.errors import HarnessError
-from harness.io import write_npz_atomic
+from harness.common.errors import HarnessError
+from harness.common.io import write_npz_atomic
 
 FORMAT = "nao-harness-hgp-table"
 VERSION = 1

@@ -33,8 +33,8 @@ from gp.cost import CostSettings
 from gp.exact import FitSettings
 from gp.hgp import HGPResult, HGPSettings, build_table
 from gp.table import ReductionRule
-from harness.errors import HarnessError
-from harness.io import file_sha256, write_json_atomic
+from harness.common.errors import HarnessError
+from harness.common.io import file_sha256, write_json_atomic
 
 log = logging.getLogger(__name__)
 

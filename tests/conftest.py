@@ -12,7 +12,7 @@ Fixtures (all session-scoped: every FMU is built once per test run):
 * ``c_fmus``: dict name -> path of the C FMUs of ``fmu_sources/<name>.c`` (``stair``,
   ``feedthrough``, ``csource``, ``clag``, ``cgain``; see :mod:`c_fmus`), compiled with the host
   C compiler; tests using them are skipped without one.
-* ``hold_fmu``: the built-in ``hold`` controller exported with :mod:`harness.export`.
+* ``hold_fmu``: the built-in ``hold`` controller exported with :mod:`harness.cosim.export`.
 * ``probe_fmu``: the test controller ``fmu_sources/probe_controller.py`` exported as
   ``probe_controller:ProbeController`` (shipped inside the FMU).
 
@@ -31,6 +31,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
+from plugin_helpers import plugin_installed  # noqa: F401 - the fixture of the tests that install tests/plugin_pkg
 
 FMU_SOURCES = Path(__file__).resolve().parent / "fmu_sources"
 
@@ -67,7 +68,7 @@ def rewrite_fmu(src: Path, dst: Path, edit: Callable[[str], str]) -> Path:
 
 @pytest.fixture(scope="session", autouse=True)
 def fmu_cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
-    from harness.fmu import CACHE_ENV
+    from harness.cosim.fmu import CACHE_ENV
 
     path = tmp_path_factory.mktemp("harness-cache")
     with pytest.MonkeyPatch.context() as mp:
@@ -77,7 +78,7 @@ def fmu_cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
 
 def build_test_fmu(name: str, dest: Path) -> Path:
     """Build ``fmu_sources/<name>.py`` into ``dest/<name>.fmu`` with its ModelStructure fixed."""
-    from harness.export import build_fmu, patch_model_description
+    from harness.cosim.export import build_fmu, patch_model_description
 
     work = dest / f"build-{name}"
     built = build_fmu(FMU_SOURCES / f"{name}.py", work)
@@ -162,14 +163,14 @@ def c_fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
 
 @pytest.fixture(scope="session")
 def hold_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    from harness.export import export_controller_fmu
+    from harness.cosim.export import export_controller_fmu
 
     return export_controller_fmu("hold", tmp_path_factory.mktemp("hold") / "hold.fmu")
 
 
 @pytest.fixture(scope="session")
 def probe_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    from harness.export import export_controller_fmu
+    from harness.cosim.export import export_controller_fmu
 
     with fmu_sources_on_path():
         return export_controller_fmu(

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from harness.component import Component, Port, Status
+from harness.cosim.component import Component, Port, Status
 
 
 class Lag(Component):

@@ -1,6 +1,6 @@
 """Drive a plant component through the component protocol with a platform profile.
 
-Shared by the plant tests; deliberately independent of harness.master, so that the plant is
+Shared by the plant tests; deliberately independent of harness.cosim.master, so that the plant is
 tested on its own: the platform pose of step [t, t+h] is the profile at t+h, the joint
 targets are held at the standing posture unless given.
 """
@@ -12,9 +12,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from harness.component import Status
-from harness.plant import PlantComponent
-from harness.platform_profiles import Profile
+from harness.cosim.component import Status
+from harness.robot.plant import PlantComponent
+from harness.robot.profiles import Profile
 
 
 def smoothstep(s: float) -> tuple[float, float]:

@@ -30,10 +30,10 @@ import click
 import pandas as pd
 
 from controller.dqn_train import CURVE_COLUMNS
-from harness.errors import HarnessError
-from harness.io import write_csv_atomic, write_json_atomic
-from harness.outputs import OutPath
-from harness.reproduce.cli import default_out, resolve_scale, scale_option
+from harness.cli.reproduce import default_out, resolve_scale, scale_option
+from harness.common.errors import HarnessError
+from harness.common.io import write_csv_atomic, write_json_atomic
+from harness.common.outputs import OutPath
 from harness.sweeps.executors import local_cpus, pin_process
 
 # A training curve's columns (controller.dqn_train) that HGP only has too, after the run's keys.
@@ -115,9 +115,9 @@ def run_one(run: Run, scale: LearningScale, root: Path) -> pd.DataFrame:
 def _hgp_only(profile: Any, seed: int, out: Path) -> pd.DataFrame:
     """The ``hgp`` controller on the training scenario, one trial per episode seed."""
     from controller.dqn_train import episode_seed
-    from harness.mcap_log import reward
-    from harness.scenario import Scenario
-    from harness.trial import Trial
+    from harness.logs.mcap_log import reward
+    from harness.trials.scenario import Scenario
+    from harness.trials.trial import Trial
 
     path = out / "curve.csv"
     if path.is_file():
@@ -158,7 +158,7 @@ def _hgp_only(profile: Any, seed: int, out: Path) -> pd.DataFrame:
 
 def run_figure(name: str, runs: list[Run], scale: LearningScale, out: Path, workers: int) -> Path:
     """Every run (in parallel), then ``OUT/<name>.csv`` and ``OUT/<name>.png``."""
-    from harness.plots import learning_curves
+    from harness.reports.plots import learning_curves
 
     out.mkdir(parents=True, exist_ok=True)
     if workers > 1 and len(runs) > 1:
@@ -206,7 +206,7 @@ def _checked(scale_name: str, seeds: int | None, seed: int, episodes: int | None
 
 
 def _check_out(out: Path) -> None:
-    from harness.outputs import check_writable
+    from harness.common.outputs import check_writable
 
     if out.exists() and not out.is_dir():
         raise HarnessError(f"--out {str(out)!r} exists and is not a folder")

@@ -15,8 +15,8 @@ from typing import Any
 
 import pandas as pd
 
+from harness.cli.sweep import Common, grid_for, run_sweep, seeds_label
 from harness.reproduce import paper
-from harness.sweep_cli import Common, grid_for, run_sweep, seeds_label
 from harness.sweeps.magnitude import AXES, MagnitudeConfig, run_search
 
 # Magnitudes of both axes (Fig. 8) and of the axis held fixed (Fig. 9): the training one.
@@ -65,8 +65,8 @@ class SearchSettings:
 
 def run_fig8(common: Common, fxs: list[float], fys: list[float], magnitude: float) -> None:
     """The bandwidth map into ``common.out``: fig8.csv, trials.csv, fig8.png."""
-    from harness.io import write_csv_atomic
-    from harness.plots import bandwidth_map
+    from harness.common.io import write_csv_atomic
+    from harness.reports.plots import bandwidth_map
     from harness.sweeps.bandwidth import run_full
 
     grid = grid_for(common, fxs, fys, magnitude, magnitude)
@@ -94,8 +94,8 @@ PAPER_MAX = {"pitch": paper.MAX_PITCH_DEG, "roll": paper.MAX_ROLL_DEG}
 
 def run_fig9(common: Common, fxs: list[float], fys: list[float], search: SearchSettings) -> None:
     """Both magnitude searches into ``common.out``: fig9.csv, trials.csv, fig9a-d.png."""
-    from harness.io import write_csv_atomic
-    from harness.plots import magnitude_maps
+    from harness.common.io import write_csv_atomic
+    from harness.reports.plots import magnitude_maps
 
     grid = grid_for(common, fxs, fys, math.nan, math.nan)
     config = {

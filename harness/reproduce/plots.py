@@ -1,7 +1,7 @@
-"""Figures of ``harness reproduce`` that the sweep plots (:mod:`harness.plots`) do not draw:
+"""Figures of ``harness reproduce`` that the sweep plots (:mod:`harness.reports.plots`) do not draw:
 Figs. 6-7 with the CoP bounds against frequency, and Table 1 as bars.
 
-matplotlib's object API (``Figure``, no pyplot), as in :mod:`harness.plots`.
+matplotlib's object API (``Figure``, no pyplot), as in :mod:`harness.reports.plots`.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 from matplotlib.ticker import MaxNLocator
 
-from harness.plots import save_png
+from harness.reports.plots import save_png
 from harness.reproduce import paper
 
 # The paper's stable region, in this frame: lateral y ± 0.010 m, fore-aft x ± 0.005 m.

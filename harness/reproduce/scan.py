@@ -14,8 +14,8 @@ from typing import Any
 
 import pandas as pd
 
+from harness.cli.sweep import Common, grid_for, run_sweep, seeds_label
 from harness.reproduce import paper
-from harness.sweep_cli import Common, grid_for, run_sweep, seeds_label
 from harness.sweeps.frequency import SAMPLES_PER_TRIAL, pairs, run_scan
 
 # The paper names 0.0333 Hz (training), 0.0588 Hz (Fig. 6: falls above it) and 0.25 Hz (the
@@ -71,7 +71,7 @@ class ScanSettings:
 
 def run_figure(common: Common, settings: ScanSettings) -> None:
     """Run the scan into ``common.out`` and write ``<figure>.csv`` and the two PNGs."""
-    from harness.io import write_csv_atomic
+    from harness.common.io import write_csv_atomic
     from harness.reproduce.plots import scan_figure, scan_title
 
     s = settings

@@ -32,12 +32,12 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from harness.cli.sweep import Common, run_sweep, seeds_label
 from harness.reproduce import paper
-from harness.sweep_cli import Common, run_sweep, seeds_label
 from harness.sweeps.cells import aggregate
 from harness.sweeps.frequency import SAMPLES_PER_TRIAL
 from harness.sweeps.specs import TrialSpec
-from harness.trial import CONTROL_STEP
+from harness.trials.trial import CONTROL_STEP
 
 LABELS = ("true", "filtered")
 # Columns of the samples that give each CoP (x, y) and the desired CoP.
@@ -290,7 +290,7 @@ def columns_table() -> pd.DataFrame:
 
 def run_table(common: Common, controllers: list[str], frequency: float, magnitude: float) -> None:
     """Run every controller's trials into ``common.out`` and write the tables and the PNG."""
-    from harness.io import write_csv_atomic
+    from harness.common.io import write_csv_atomic
     from harness.reproduce.plots import table1_figure
 
     specs = table_specs(

@@ -9,7 +9,7 @@ from typing import Any
 
 from distributed.diagnostics.plugin import WorkerPlugin
 
-from harness.errors import HarnessError
+from harness.common.errors import HarnessError
 from harness.sweeps.executors import MAX_ATTEMPTS, Executor, local_cpus, lost_outcome, pin_process
 from harness.sweeps.specs import TrialSpec
 from harness.sweeps.worker import Outcome, WorkOptions, error_row, run_spec

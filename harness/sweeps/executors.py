@@ -17,7 +17,7 @@ import contextlib
 import os
 from abc import ABC, abstractmethod
 
-from harness.errors import HarnessError
+from harness.common.errors import HarnessError
 from harness.sweeps.specs import TrialSpec
 from harness.sweeps.worker import Outcome, WorkOptions, error_row, run_spec
 

@@ -59,7 +59,7 @@ def _context() -> Any:
     ctx = mp.get_context("forkserver")
     # Imported once in the fork server (no plant, no threads yet), so that every worker
     # forked from it starts with numpy, pandas and the trial code loaded.
-    ctx.set_forkserver_preload(["harness.sweeps.worker", "harness.trial"])
+    ctx.set_forkserver_preload(["harness.sweeps.worker", "harness.trials.trial"])
     return ctx
 
 

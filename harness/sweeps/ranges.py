@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import math
 
-from harness.errors import HarnessError
-from harness.scenario import MAX_FREQUENCY_HZ, MAX_MAGNITUDE_DEG
+from harness.common.errors import HarnessError
+from harness.trials.scenario import MAX_FREQUENCY_HZ, MAX_MAGNITUDE_DEG
 
 # Values are rounded to this many decimals so that 0.1 + 2 * 0.1 is 0.3: grid points are
 # compared, used as keys and written into trial ids, and must not differ in the 17th digit.

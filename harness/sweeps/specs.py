@@ -6,7 +6,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from harness.scenario import DEFAULT_MAX_DURATION_S, Scenario
+from harness.trials.scenario import DEFAULT_MAX_DURATION_S, Scenario
 
 
 @dataclass(frozen=True, order=True)

@@ -28,8 +28,8 @@ from typing import Any
 
 import pandas as pd
 
-from harness.errors import HarnessError
-from harness.io import write_csv_atomic, write_json_atomic
+from harness.common.errors import HarnessError
+from harness.common.io import write_csv_atomic, write_json_atomic
 from harness.sweeps.worker import SAMPLE_COLUMNS, TRIAL_COLUMNS
 
 TRIALS = "trials.csv"

@@ -1,7 +1,7 @@
 """The trial function that runs in a worker: one closed loop per controller, reused.
 
 Building the plant costs about as much as a short trial, so a worker process keeps one
-:class:`~harness.trial.Trial` per controller and resets it between trials (the trial module
+:class:`~harness.trials.trial.Trial` per controller and resets it between trials (the trial module
 resets every component; a reused loop gives the same rows as a fresh one). The function
 never raises for a failing trial: an exception becomes a row with ``status = "error"`` and
 the message, so that one bad trial does not stop a sweep.
@@ -96,14 +96,14 @@ _LOCK = threading.Lock()
 
 
 def _trial(controller: str, poses: bool = False) -> Any:
-    from harness.trial import Trial
+    from harness.trials.trial import Trial
 
     # A logged trial records the body poses too (the 3-D scene of its MCAP log).
     key = f"{controller}\0poses" if poses else controller
     trial = _TRIALS.get(key)
     if trial is None:
         if poses:
-            from harness.poses import PoseTrial
+            from harness.logs.poses import PoseTrial
 
             trial = _TRIALS[key] = PoseTrial(controller)
         else:
@@ -207,7 +207,7 @@ def _run_locked(spec: TrialSpec, options: WorkOptions) -> Outcome:
     samples = sample_cop(result.timeseries, spec, options.cop_samples, success)
     log = None
     if options.log_trials == "all" or (options.log_trials == "failed" and not success):
-        from harness.mcap_log import trial_mcap_bytes
+        from harness.logs.mcap_log import trial_mcap_bytes
 
         log = trial_mcap_bytes(result.timeseries, summary, spec.trial_id)
     return Outcome(spec, row, samples, log, os.getpid())

@@ -1,0 +1,50 @@
+"""The ``hgp`` click command (registered by ``harness.cli`` under ``harness train``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from harness.common.outputs import OutPath
+
+
+@click.command("hgp")
+@click.option(
+    "--profile",
+    default="quick",
+    show_default=True,
+    help="Pipeline settings: quick (minutes) or paper (the paper's data budget, hours).",
+)
+@click.option("--seed", default=0, show_default=True, type=int, help="Seed of the whole run.")
+@click.option(
+    "--decision-interval",
+    default=None,
+    type=float,
+    help="Seconds between two decisions of the data-collection policy [default: 0.1].",
+)
+@click.option(
+    "--out",
+    default=Path("results/train/hgp"),
+    show_default=True,
+    type=OutPath(path_type=Path),
+    help="Folder for transitions.npz, hgp_table.npz and manifest.json.",
+)
+def hgp(profile: str, seed: int, decision_interval: float | None, out: Path) -> None:
+    """Collect random-action data on the plant, fit the two-layer HGP, write the reduced
+    action table that the `hgp` controller loads."""
+    from gp.train import get_profile, train_hgp
+    from harness.common.outputs import check_writable
+
+    get_profile(profile)  # an unknown profile fails before any simulation starts
+    check_writable(out, "--out")  # before the data collection, not after it
+    result = train_hgp(profile, seed, out, decision_interval=decision_interval)
+    m = result.manifest
+    click.echo(
+        f"{result.table_path}: {m['grid_states']} states, "
+        f"{m['reduced_set_size_mean']:.1f} actions per state on average, from {m['tuples']} "
+        f"tuples ({m['falls']} episodes ended in a fall) in {m['timings_s']['total_s']:.0f} s"
+    )
+    click.echo(
+        f"use it: NAO_HARNESS_HGP_TABLE={result.table_path} harness evaluate --controller hgp"
+    )

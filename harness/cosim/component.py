@@ -1,0 +1,317 @@
+"""The component protocol: FMI 2.0 co-simulation semantics for native Python components.
+
+A component has named scalar ports (FMI "model variables") and a life cycle::
+
+    instantiate -> setup_experiment -> enter_initialization -> exit_initialization
+        -> (set inputs, do_step(t, h), get outputs)* -> terminate
+    reset() brings an initialised component back to the state right after instantiate.
+
+Ports are addressed by name. The master asks once for a getter and a setter per group of
+ports (:meth:`Component.make_getter`, :meth:`Component.make_setter`) and calls them every step,
+so that a native component costs a list access and an FMU one batched FMI call per type.
+A native component declares its ports with :func:`Port` entries in ``ports`` and keeps their
+values in ``self.values`` (a plain list indexed by value reference), so that getting and setting
+costs a list access. :class:`harness.cosim.fmu.FMUComponent` implements the same protocol over FMPy,
+so the master cannot tell the two apart.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import operator
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+
+class Status(enum.IntEnum):
+    """FMI 2.0 status codes (fmi2Status)."""
+
+    OK = 0
+    WARNING = 1
+    DISCARD = 2
+    ERROR = 3
+    FATAL = 4
+    PENDING = 5
+
+
+class Causality(enum.StrEnum):
+    PARAMETER = "parameter"
+    INPUT = "input"
+    OUTPUT = "output"
+    LOCAL = "local"
+    CALCULATED_PARAMETER = "calculatedParameter"
+    INDEPENDENT = "independent"
+
+
+class Variability(enum.StrEnum):
+    CONSTANT = "constant"
+    FIXED = "fixed"
+    TUNABLE = "tunable"
+    DISCRETE = "discrete"
+    CONTINUOUS = "continuous"
+
+
+class PortType(enum.StrEnum):
+    REAL = "Real"
+    INTEGER = "Integer"
+    BOOLEAN = "Boolean"
+    STRING = "String"
+
+
+@dataclass(frozen=True)
+class PortInfo:
+    """One scalar port, as a modelDescription ``ScalarVariable`` describes it."""
+
+    name: str
+    causality: Causality
+    variability: Variability
+    type: PortType
+    start: Any
+    unit: str = ""
+    description: str = ""
+    value_reference: int = -1
+    # FMI "initial": "exact" (the start value is used as is and may be set before the run),
+    # "approx", "calculated", or "" (an input, which has none).
+    initial: str = ""
+
+    @property
+    def start_settable(self) -> bool:
+        """Whether a value may be set before the run (FMI 2.0: inputs, initial="exact")."""
+        return (
+            self.causality is Causality.INPUT
+            or (
+                self.causality is Causality.PARAMETER
+                and self.variability is not Variability.CONSTANT
+            )
+            or (
+                self.causality is Causality.OUTPUT
+                and self.initial == "exact"
+                and self.variability is not Variability.CONSTANT
+            )
+        )
+
+
+def default_initial(causality: Causality, variability: Variability) -> str:
+    """FMI 2.0's default of ``initial`` for a causality and variability (its table 3)."""
+    if causality is Causality.INPUT or causality is Causality.INDEPENDENT:
+        return ""
+    if causality is Causality.PARAMETER or variability is Variability.CONSTANT:
+        return "exact"
+    return "calculated"
+
+
+def Port(  # noqa: N802 - reads like a declaration, as in FMI tooling
+    name: str,
+    causality: str,
+    type: str = "Real",
+    start: Any = 0.0,
+    unit: str = "",
+    variability: str | None = None,
+    description: str = "",
+    initial: str | None = None,
+) -> PortInfo:
+    """Declare a port; variability and initial default to FMI's usual ones for the causality.
+
+    ``initial="exact"`` on an output (a state) lets a system file set its start value.
+    """
+    if variability is None:
+        if causality == "parameter":
+            variability = "fixed"
+        elif type == "Real":
+            variability = "continuous"
+        else:
+            variability = "discrete"
+    port_type = PortType(type)
+    if port_type is PortType.BOOLEAN:
+        start = bool(start)
+    elif port_type is PortType.INTEGER:
+        start = int(start)
+    elif port_type is PortType.REAL:
+        start = float(start)
+    cause, var = Causality(causality), Variability(variability)
+    return PortInfo(
+        name=name,
+        causality=cause,
+        variability=var,
+        type=port_type,
+        start=start,
+        unit=unit,
+        description=description,
+        initial=default_initial(cause, var) if initial is None else initial,
+    )
+
+
+class ComponentError(Exception):
+    """A component failed; ``status`` is the FMI status that ended the call.
+
+    ``component``: the name of the component that failed ("" when not known), so that the
+    master names the right one when a getter or setter of a transfer raises.
+    """
+
+    def __init__(self, message: str, status: Status = Status.ERROR, component: str = "") -> None:
+        super().__init__(message)
+        self.status = status
+        self.component = component
+
+
+class Component:
+    """Base class of every co-simulation component.
+
+    Subclasses list their ports in ``ports`` (a class attribute or set in ``__init__`` before
+    calling ``super().__init__``) and override the life-cycle hooks they need. ``do_step``
+    reads inputs from ``self.values`` and writes outputs there.
+
+    ``direct_feedthrough``: whether an output computed in ``do_step(t, h)`` depends on the
+    inputs set for that step without passing through a state (a static gain does, a filter
+    or the multibody plant does not). The Gauss-Seidel master uses it to find loops it
+    cannot order (algebraic loops). ``dependencies`` refines it per output (output -> the
+    inputs it depends on directly, as FMI's ModelStructure); outputs it does not list follow
+    ``direct_feedthrough``.
+
+    ``terminated``: set by a component that ends the simulation from inside (FMI's
+    fmi2Terminated): the master then ends the run normally at the last completed step.
+    """
+
+    ports: ClassVar[Sequence[PortInfo]] = ()
+    kind: ClassVar[str] = ""  # spec in fmu_specs/ this component implements ("" = none)
+    direct_feedthrough: ClassVar[bool] = True
+    dependencies: ClassVar[dict[str, Sequence[str]]] = {}
+    description: ClassVar[str] = ""
+    terminated: bool = False
+
+    def __init__(self, name: str = "", ports: Sequence[PortInfo] | None = None) -> None:
+        declared = list(ports if ports is not None else type(self).ports)
+        self.name = name or type(self).__name__
+        self.port_list: list[PortInfo] = []
+        self.vr: dict[str, int] = {}
+        for index, port in enumerate(declared):
+            if port.name in self.vr:
+                raise ValueError(f"component {self.name!r}: port {port.name!r} declared twice")
+            info = PortInfo(**{**port.__dict__, "value_reference": index})
+            self.port_list.append(info)
+            self.vr[port.name] = index
+        self.values: list[Any] = [p.start for p in self.port_list]
+        self.time = 0.0
+        self.start_time = 0.0
+        self.stop_time: float | None = None
+
+    # ---- port access -------------------------------------------------------------------
+    def port(self, name: str) -> PortInfo:
+        try:
+            return self.port_list[self.vr[name]]
+        except KeyError:
+            known = ", ".join(sorted(self.vr))
+            raise KeyError(
+                f"component {self.name!r} has no port {name!r} (ports: {known})"
+            ) from None
+
+    def output_dependencies(self) -> dict[str, tuple[str, ...]]:
+        """For every output, the inputs it depends on directly (within one step)."""
+        inputs = tuple(self.names(Causality.INPUT))
+        declared = type(self).dependencies
+        every = inputs if self.direct_feedthrough else ()
+        return {
+            o: tuple(declared[o]) if o in declared else every for o in self.names(Causality.OUTPUT)
+        }
+
+    def get(self, vrs: Sequence[int]) -> list[Any]:
+        values = self.values
+        return [values[r] for r in vrs]
+
+    def set(self, vrs: Sequence[int], values: Iterable[Any]) -> None:
+        own = self.values
+        for r, v in zip(vrs, values, strict=True):
+            own[r] = v
+
+    def make_getter(self, names: Sequence[str]) -> Callable[[], list[Any]]:
+        """A function returning the current values of ``names`` (built once, called per step)."""
+        vrs = [self.port(n).value_reference for n in names]
+        if not vrs:
+            return list
+        pick = operator.itemgetter(*vrs)
+        if len(vrs) == 1:
+            return lambda: [pick(self.values)]
+        return lambda: list(pick(self.values))
+
+    def make_setter(self, names: Sequence[str]) -> Callable[[Sequence[Any]], None]:
+        """A function setting ``names`` from a sequence of values (built once, called per step)."""
+        vrs = [self.port(n).value_reference for n in names]
+        if vrs and vrs == list(range(vrs[0], vrs[0] + len(vrs))):
+            # consecutive value references (a spec lists a port group in order): one slice
+            first, n, stop = vrs[0], len(vrs), vrs[0] + len(vrs)
+
+            def set_slice(values: Sequence[Any]) -> None:
+                if len(values) != n:
+                    raise ValueError(f"setter of {n} ports got {len(values)} values")
+                self.values[first:stop] = values
+
+            return set_slice
+
+        def setter(values: Sequence[Any]) -> None:
+            own = self.values
+            for r, v in zip(vrs, values, strict=True):
+                own[r] = v
+
+        return setter
+
+    def get_value(self, name: str) -> Any:
+        return self.values[self.port(name).value_reference]
+
+    def set_value(self, name: str, value: Any) -> None:
+        port = self.port(name)
+        if port.causality not in (Causality.INPUT, Causality.PARAMETER) and not (
+            port.start_settable
+        ):
+            raise ComponentError(
+                f"component {self.name!r}: port {name!r} is an {port.causality.value}, "
+                'only inputs and parameters (and outputs with initial="exact") can be set'
+            )
+        if port.type is PortType.REAL:
+            value = float(value)
+        elif port.type is PortType.INTEGER:
+            value = int(value)
+        elif port.type is PortType.BOOLEAN:
+            value = bool(value)
+        self.values[port.value_reference] = value
+
+    def names(self, causality: str | Causality) -> list[str]:
+        c = Causality(causality)
+        return [p.name for p in self.port_list if p.causality is c]
+
+    # ---- life cycle (FMI 2.0 co-simulation) ---------------------------------------------
+    def instantiate(self) -> None:
+        """Allocate resources. Called once, before the first ``setup_experiment``."""
+
+    def setup_experiment(self, start_time: float = 0.0, stop_time: float | None = None) -> None:
+        self.start_time = start_time
+        self.stop_time = stop_time
+        self.time = start_time
+
+    def enter_initialization(self) -> None:
+        """Parameters and start values are final after this call's ``exit_initialization``."""
+
+    def exit_initialization(self) -> None:
+        """Compute the initial outputs from parameters and inputs."""
+
+    def do_step(self, t: float, h: float) -> Status:
+        """Advance from ``t`` to ``t + h`` with the inputs held over the step."""
+        self.time = t + h
+        return Status.OK
+
+    def reset(self) -> None:
+        """Back to the instantiated state: every port at its start value."""
+        self.values = [p.start for p in self.port_list]
+        self.time = self.start_time
+        self.terminated = False
+
+    def terminate(self) -> None:
+        """Release resources; the component is not used afterwards."""
+
+
+def check_finite(name: str, value: float) -> float:
+    """Raise ``ValueError`` naming ``name`` when ``value`` is NaN or infinite."""
+    if not math.isfinite(value):
+        raise ValueError(f"{name} = {value!r} is not a finite number")
+    return value

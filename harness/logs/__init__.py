@@ -1,0 +1,1 @@
+"""Trial logs: MCAP files, the 3-D scene in Foxglove's schemas, poses and replay."""

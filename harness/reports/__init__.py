@@ -1,0 +1,1 @@
+"""Figures of trials, maps and learning curves."""

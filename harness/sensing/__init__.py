@@ -1,0 +1,1 @@
+"""Sensing: FSR noise, the centre of pressure, the Kalman filter and the sensors component."""

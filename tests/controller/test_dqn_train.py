@@ -1,0 +1,176 @@
+"""``harness train dqn`` on the plant, the ``hgp-dqn`` and ``dqn`` controllers, the shipped
+artifacts, and the one-line errors."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+from cli_helpers import assert_one_line_error, run_harness
+
+from controller.dqn import PRETRAINED, DQNController, HGPDQNController
+from controller.dqn_train import CURVE_COLUMNS, make_profile, train_dqn
+from harness.common.errors import HarnessError
+from harness.common.io import file_sha256
+
+# Short episodes keep this near half a minute on 2 cores; learning starts at once (a 2 s
+# episode is at most 20 decisions, so the minibatch and the refresh are small too).
+EPISODES = 4
+
+
+def _profile(use_hgp: bool = True, episodes: int = EPISODES):
+    p = make_profile("quick", lam=0.6, use_hgp=use_hgp, episodes=episodes)
+    dqn = replace(p.dqn, learning_starts=16, batch_size=16, refresh_every=20)
+    return replace(p, episode_length_s=2.0, checkpoint_every=2, dqn=dqn)
+
+
+@pytest.fixture(scope="module")
+def straight(tmp_path_factory: pytest.TempPathFactory):
+    out = tmp_path_factory.mktemp("dqn") / "straight"
+    return train_dqn(_profile(), seed=3, out=out)
+
+
+def _curve_without_wall(path: Path) -> pd.DataFrame:
+    return pd.read_csv(path).drop(columns=["wall_s"])
+
+
+def test_training_writes_curve_checkpoint_weights_and_manifest(straight):
+    out = straight.out
+    curve = pd.read_csv(out / "curve.csv")
+    assert tuple(curve.columns) == CURVE_COLUMNS
+    assert curve["episode"].tolist() == list(range(EPISODES))
+    assert (curve["steps"] > 0).all() and (curve["end_time_s"] <= 2.0 + 1e-9).all()
+    assert curve["loss"].notna().iloc[-1]  # it learned
+    png = (out / "curve.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 5000
+    m = json.loads((out / "manifest.json").read_text())
+    assert m["steps"] == int(curve["steps"].sum())
+    assert m["files"]["weights.pt"] == file_sha256(out / "weights.pt")
+    assert m["table_sha256"] == file_sha256(PRETRAINED / "hgp_table.npz")
+    payload = torch.load(out / "weights.pt", weights_only=True)
+    assert json.loads(payload["config"])["lam"] == 0.6
+
+
+def test_resume_continues_exactly_where_it_stopped(straight, tmp_path: Path):
+    out = tmp_path / "split"
+    train_dqn(_profile(episodes=2), seed=3, out=out)
+    train_dqn(_profile(episodes=EPISODES), seed=3, out=out, resume=True)
+    pd.testing.assert_frame_equal(
+        _curve_without_wall(out / "curve.csv"), _curve_without_wall(straight.out / "curve.csv")
+    )
+    a = torch.load(out / "weights.pt", weights_only=True)["q"]
+    b = torch.load(straight.out / "weights.pt", weights_only=True)["q"]
+    for k in a:
+        torch.testing.assert_close(a[k], b[k], rtol=0, atol=0)
+
+
+def test_same_seed_same_rows_and_another_seed_other_rows(straight, tmp_path: Path):
+    again = train_dqn(_profile(episodes=2), seed=3, out=tmp_path / "again")
+    pd.testing.assert_frame_equal(
+        _curve_without_wall(again.out / "curve.csv"),
+        _curve_without_wall(straight.out / "curve.csv").iloc[:2],
+    )
+    other = train_dqn(_profile(episodes=2), seed=4, out=tmp_path / "other")
+    assert not _curve_without_wall(other.out / "curve.csv").equals(
+        _curve_without_wall(again.out / "curve.csv")
+    )
+
+
+def test_trained_weights_drive_the_hgp_dqn_controller_greedily(straight):
+    c = HGPDQNController(weights=straight.weights_path)
+    rng = np.random.default_rng(0)
+    for _ in range(25):
+        s = rng.normal(size=6)
+        members = c.sets.members[c.sets.index(s)]
+        with torch.no_grad():
+            q = c.q(torch.tensor(s, dtype=torch.float32)[None])[0].numpy()
+        assert c.decide(s) == members[int(np.argmax(q[members]))]
+
+
+def test_the_kind_of_weights_must_match_the_controller(straight):
+    with pytest.raises(HarnessError, match="trained as HGP"):
+        DQNController(weights=straight.weights_path)
+
+
+def test_a_table_other_than_the_trained_one_is_refused(straight, tmp_path: Path):
+    from gp.table import ActionTable
+
+    t = ActionTable.load(PRETRAINED / "hgp_table.npz")
+    t.provenance = {"changed": True}
+    t.save(tmp_path / "other.npz")
+    with pytest.raises(HarnessError, match="not the one the weights"):
+        HGPDQNController(weights=straight.weights_path, table=tmp_path / "other.npz")
+
+
+def test_pretrained_artifacts_load_by_default_and_are_small():
+    for name in ("hgp_dqn.pt", "dqn.pt", "hgp_table.npz"):
+        path = PRETRAINED / name
+        assert path.is_file(), path
+        assert path.stat().st_size < 1_000_000, (name, path.stat().st_size)
+    assert HGPDQNController().weights_file == PRETRAINED / "hgp_dqn.pt"
+    assert DQNController().weights_file == PRETRAINED / "dqn.pt"
+    made = (PRETRAINED / "README.md").read_text()
+    assert "harness train dqn" in made and "--seed" in made
+
+
+# ---- one-line errors ---------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    ("args", "fragment"),
+    [
+        (["--lambda", "1.5"], "lambda = 1.5 must be within [0, 1]"),
+        (["--lambda", "-0.2"], "lambda = -0.2 must be within [0, 1]"),
+        (["--profile", "huge"], "unknown DQN profile 'huge'"),
+        (["--seed", "-1"], "--seed -1 must be >= 0"),
+        (["--episodes", "0"], "--episodes 0 must be >= 1"),
+        (["--resume"], "no checkpoint.pt"),
+    ],
+)
+def test_bad_training_options_are_one_line_errors(tmp_path: Path, args, fragment):
+    out = tmp_path / "run"
+    result = run_harness("train", "dqn", "--out", str(out), *args)
+    assert_one_line_error(result, fragment)
+    assert not out.exists() or not any(out.iterdir())  # nothing written
+
+
+def test_an_existing_run_is_not_overwritten(straight):
+    before = (straight.out / "curve.csv").read_bytes()
+    result = run_harness("train", "dqn", "--out", str(straight.out))
+    assert_one_line_error(result, "already holds a training run")
+    assert (straight.out / "curve.csv").read_bytes() == before
+
+
+def _evaluate(tmp_path: Path, controller: str, env_var: str, weights: Path):
+    import os
+
+    os.environ[env_var] = str(weights)
+    try:
+        return run_harness(
+            "evaluate", "--controller", controller, "--duration", "0.5",
+            "--out", str(tmp_path / "eval"),
+        )  # fmt: skip
+    finally:
+        del os.environ[env_var]
+
+
+def test_weights_of_another_network_are_a_one_line_error(straight, tmp_path: Path):
+    payload = torch.load(straight.weights_path, weights_only=True)
+    cfg = json.loads(payload["config"])
+    cfg["hidden"] = [32]
+    payload["config"] = json.dumps(cfg)
+    torch.save(payload, tmp_path / "w.pt")
+    result = _evaluate(tmp_path, "hgp-dqn", "NAO_HARNESS_HGP_DQN_WEIGHTS", tmp_path / "w.pt")
+    assert_one_line_error(result, "do not match the network (32,)")
+    assert not (tmp_path / "eval").exists()
+
+
+def test_a_corrupt_weights_file_is_a_one_line_error(tmp_path: Path):
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"PK\x03\x04 not really a torch file")
+    result = _evaluate(tmp_path, "dqn", "NAO_HARNESS_DQN_WEIGHTS", bad)
+    assert_one_line_error(result, "not a readable torch file")
+    assert not (tmp_path / "eval").exists()
