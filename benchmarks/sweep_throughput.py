@@ -27,7 +27,7 @@ from pathlib import Path
 import pandas as pd
 
 from harness.sweeps.dask_pool import DaskExecutor
-from harness.sweeps.executors import Executor, SerialExecutor
+from harness.sweeps.executor import Executor, SerialExecutor
 from harness.sweeps.process_pool import ProcessExecutor
 from harness.sweeps.progress import Progress
 from harness.sweeps.runner import Runner

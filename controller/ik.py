@@ -31,8 +31,8 @@ from functools import cache
 import numpy as np
 
 from harness.cosim.component import Port
-from harness.robot.nao import JOINTS, STANDING_POSTURE, joint_limits
-from harness.robot.urdf import load_urdf
+from harness.robot.nao import STANDING_POSTURE
+from harness.robot.urdf import target_limits
 
 ACTION_LIMIT = 0.1  # rad, largest |Δq| of an action (paper: 11 levels in [-0.1, 0.1])
 ACTION_LEVELS = np.linspace(-ACTION_LIMIT, ACTION_LIMIT, 11)
@@ -57,19 +57,7 @@ IK_PORT = Port(
 )
 
 
-def _joint_limits() -> dict[str, tuple[float, float]]:
-    """Per joint, the tighter of the NAO table's and the URDF's limits (they differ by up to
-    3e-3 rad): a target within both is never clamped by the plant."""
-    urdf = load_urdf()
-    out = {}
-    for j in JOINTS:
-        lo, hi = joint_limits(j)
-        uj = urdf.joint(j)
-        out[j] = (max(lo, uj.lower), min(hi, uj.upper))
-    return out
-
-
-LIMITS: dict[str, tuple[float, float]] = _joint_limits()
+LIMITS: dict[str, tuple[float, float]] = target_limits()
 
 # PARALLEL: joint -> (offset axis: 0 pitch, 1 roll; sign of the offset in that joint's target)
 IK_MAP: dict[str, tuple[int, float]] = {

@@ -51,9 +51,8 @@ from typing import Any
 
 import numpy as np
 
-from controller.ik import LIMITS
 from harness.robot.nao import JOINTS, STANDING_POSTURE
-from harness.robot.urdf import load_urdf
+from harness.robot.urdf import load_urdf, target_limits
 
 # The widest offset the IK is asked for: beyond 45° no posture of this model stands.
 OFFSET_BOUND = math.radians(45.0)
@@ -231,6 +230,7 @@ def posture(phi: Any, beta: Any, lean: Any = 0.0, xp: _Backend = FLOATS) -> tupl
     return (*legs["L"], *legs["R"])
 
 
+LIMITS = target_limits()
 _LOWER = tuple(LIMITS[j][0] for j in JOINTS)
 _UPPER_LIMIT = tuple(LIMITS[j][1] for j in JOINTS)
 

@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from importlib.metadata import entry_points
 
 from harness.common.errors import HarnessError
 
 ENTRY_POINT_GROUP = "nao_harness.controllers"
+# Families of controllers named ``PREFIX:ARGUMENT`` (``sb3:DIR/model.zip``): the entry point
+# names a function ``ARGUMENT -> controller class``. Looked up by name, not imported here, so
+# that the registry stays below every controller it finds.
+FAMILY_GROUP = "nao_harness.controller_families"
 
 
 @dataclass(frozen=True)
@@ -29,15 +34,14 @@ def available() -> dict[str, ControllerEntry]:
 def load_class(name: str) -> type:
     """The controller class registered as ``name``; a clear error lists the known names.
 
-    ``sb3:PATH`` is the controller of a saved Stable-Baselines3 model (:mod:`controller.sb3`):
-    a family of controllers, one per model file, that no fixed name can list."""
-    if name.startswith("sb3:"):
-        from controller.sb3 import model_class
-
-        path = name[len("sb3:") :]
-        if not path:
-            raise HarnessError("controller 'sb3:' needs a model path: sb3:DIR/model.zip")
-        return model_class(path)
+    ``PREFIX:ARGUMENT`` names a member of a registered family: ``sb3:PATH`` is the controller
+    of a saved Stable-Baselines3 model (:mod:`controller.sb3`), one per model file, that no
+    fixed name can list."""
+    prefix, colon, argument = name.partition(":")
+    if colon and prefix.isidentifier():
+        family = _family(prefix)
+        if family is not None:
+            return family(argument)
     entries = available()
     if name not in entries:
         known = ", ".join(entries) or "none"
@@ -54,6 +58,12 @@ def load_class(name: str) -> type:
         _check_api(name, ep.value, origin, cls)
         return cls
     raise HarnessError(f"unknown controller {name!r}")  # pragma: no cover - raced uninstall
+
+
+def _family(prefix: str) -> Callable[[str], type] | None:
+    for ep in entry_points(group=FAMILY_GROUP, name=prefix):
+        return ep.load()
+    return None
 
 
 def _check_api(name: str, target: str, origin: str, cls: object) -> None:

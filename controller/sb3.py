@@ -91,6 +91,8 @@ class SB3PPOController(SB3Controller):
 @cache
 def model_class(path: str) -> type[SB3Controller]:
     """The controller class of ``sb3:PATH`` (one per path, so a sweep's workers agree)."""
+    if not path:
+        raise HarnessError("controller 'sb3:' needs a model path: sb3:DIR/model.zip")
     return type("SB3ModelController", (SB3Controller,), {"model_file": path})
 
 

@@ -13,13 +13,21 @@ from __future__ import annotations
 
 import contextlib
 import io
+from typing import Any
 
 with contextlib.redirect_stdout(io.StringIO()):
-    import exudyn as exu
+    import exudyn as _exudyn
 
 # the submodules the plant uses, imported here so that nothing imports Exudyn around this file
-from exudyn import itemInterface as ei  # noqa: N813
-from exudyn.advancedUtilities import CreateSymbolicUserFunction
+from exudyn import itemInterface as _item_interface  # noqa: N813
+from exudyn.advancedUtilities import CreateSymbolicUserFunction as _create_symbolic  # noqa: N813
+
+# Typed as Any: Exudyn's bundled stubs do not match its bindings (keyword arguments of HT,
+# the symbolic module, NumPy arrays where they say lists), so a type checker would flag
+# correct calls; the plant's tests check these calls instead.
+exu: Any = _exudyn
+ei: Any = _item_interface
+CreateSymbolicUserFunction: Any = _create_symbolic
 
 FAST = getattr(exu, "_compiledModuleName", "") == "exudynCPPfast"
 

@@ -24,6 +24,7 @@ constructor's keyword arguments preset. The model is built at ``instantiate`` (r
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import fields, replace
 from typing import Any, ClassVar
 
@@ -38,6 +39,7 @@ from harness.robot.initial import rotated_state, set_state, settle
 from harness.robot.model import ModelHandles, PlantSettings, build_model, solver_settings
 from harness.robot.nao import FSRS, JOINTS, STANDING_POSTURE
 from harness.robot.state import Observation, StateReader
+from harness.robot.step_plan import PlatformPose, StepPlan, plan_step, servo_goal, solver_steps
 from harness.robot.stepper import SolverFailureError, SolverLoop
 
 # fall_cause values of fmu_specs/plant.xml
@@ -186,6 +188,15 @@ class PlantComponent(Component):
         self._lower = [joints[j].lower for j in JOINTS]
         self._upper = [joints[j].upper for j in JOINTS]
         self._speed = [joints[j].velocity for j in JOINTS]
+        # the step the solver thread is in (set by do_step, read by _apply) and its progress
+        self._plan = _standing_plan()
+        self._substep = 0
+        self._ref_set: tuple[float, ...] = self._plan.refs_end  # what the servos have now
+        self._goal: tuple[float, ...] = self._plan.refs_end  # clamped targets
+        self._targets_seen: list[float] | None = None  # targets the goal was computed from
+        self._h_seen: float | None = None  # step size the substep count is for
+        self._substeps = 1
+        self._set_refs: list[Callable[[float], None]] = []
 
     # ---- settings ------------------------------------------------------------------------------
     def settings(self) -> PlantSettings:
@@ -259,13 +270,10 @@ class PlantComponent(Component):
             rotated_state(self.handles, self._rest_state, roll, pitch, roll_rate, pitch_rate),
         )
         self._set_platform_offsets(roll, pitch)
-        # previous commanded platform pose (start of the next step's interpolation)
-        self._plat_a = (roll, pitch, roll_rate, pitch_rate)
-        self._plat_b = self._plat_a
-        refs = [STANDING_POSTURE[j] for j in JOINTS]
-        self._ref_a = refs
-        self._ref_b = refs
-        self._ref_set = refs  # the offsets the servos have now
+        # the commanded platform pose now is where the next step's interpolation starts
+        self._plan = _standing_plan((roll, pitch, roll_rate, pitch_rate))
+        refs = self._plan.refs_end
+        self._ref_set = refs
         self._goal = refs
         self._targets_seen = None
         self._h_seen = None
@@ -281,7 +289,13 @@ class PlantComponent(Component):
         loop = self.loop
         assert loop is not None
         values = self.values
-        plat = tuple(float(values[r]) for r in self._vr_platform)
+        r_roll, r_pitch, r_roll_rate, r_pitch_rate = self._vr_platform
+        plat = (
+            float(values[r_roll]),
+            float(values[r_pitch]),
+            float(values[r_roll_rate]),
+            float(values[r_pitch_rate]),
+        )
         targets = [values[r] for r in self._vr_targets]
         if not all(map(math.isfinite, plat)):
             return self._fail(f"non-finite platform input {plat!r} at t = {t:.6g} s")
@@ -289,28 +303,16 @@ class PlantComponent(Component):
             if not all(map(math.isfinite, targets)):
                 return self._fail(f"non-finite joint target in {targets!r} at t = {t:.6g} s")
             self._targets_seen = targets
-            # the servo goal: the target clamped to the joint limits
-            self._goal = [
-                min(max(x, lo), hi)
-                for x, lo, hi in zip(targets, self._lower, self._upper, strict=True)
-            ]
+            self._goal = servo_goal(targets, self._lower, self._upper)
         if h != self._h_seen:
             self._h_seen = h
-            self._substeps = max(1, math.ceil(h / self._nominal_step() - 1e-9))
+            self._substeps = solver_steps(h, self._nominal_step())
         steps = self._substeps
         dt = h / steps
-        # servo references move towards the goal at no more than the joint's speed limit
-        ref_a = self._ref_a
-        if self._goal != ref_a:
-            ref_b = []
-            for a, g, v in zip(ref_a, self._goal, self._speed, strict=True):
-                lim = v * h
-                ref_b.append(a + min(max(g - a, -lim), lim))
-        else:
-            ref_b = ref_a
-        self._ref_b = ref_b
-        self._plat_b = plat
-        self._steps = steps
+        last = self._plan
+        self._plan = plan_step(
+            last.platform_end, plat, last.refs_end, self._goal, self._speed, h, steps
+        )
         self._substep = 0
         try:
             if loop.running and abs(dt - loop.step_size) > 1e-12 * max(1.0, dt):
@@ -320,8 +322,6 @@ class PlantComponent(Component):
             loop.advance(steps)
         except SolverFailureError as exc:
             return self._fail(f"solver failure at t = {t:.6g} s: {exc}")
-        self._plat_a = plat
-        self._ref_a = ref_b
         obs = self._observe()
         if not obs.finite:
             return self._fail(f"non-finite state at t = {t + h:.6g} s")
@@ -346,14 +346,8 @@ class PlantComponent(Component):
         """Inputs of the next solver step (called in the solver thread): platform pose and
         servo references at that step's end."""
         self._substep += 1
-        n = self._steps
-        if self._substep >= n:
-            roll, pitch = self._plat_b[0], self._plat_b[1]
-            refs = self._ref_b
-        else:
-            s = self._substep / n
-            roll, pitch = _hermite(self._plat_a, self._plat_b, s, n * self.loop.step_size)
-            refs = [a + s * (b - a) for a, b in zip(self._ref_a, self._ref_b, strict=True)]
+        assert self.loop is not None
+        roll, pitch, refs = self._plan.at(self._substep, self.loop.step_size)
         self._set_roll(roll)
         self._set_pitch(pitch)
         if refs is not self._ref_set:
@@ -448,15 +442,7 @@ def _contiguous(refs: list[int]) -> slice:
     return slice(refs[0], refs[0] + len(refs))
 
 
-def _hermite(a: tuple, b: tuple, s: float, h: float) -> tuple[float, float]:
-    """Cubic Hermite interpolation of (roll, pitch) between a and b = (roll, pitch,
-    roll_rate, pitch_rate) at the fraction s of a step of length h."""
-    s2 = s * s
-    s3 = s2 * s
-    h00 = 2 * s3 - 3 * s2 + 1
-    h10 = s3 - 2 * s2 + s
-    h01 = -2 * s3 + 3 * s2
-    h11 = s3 - s2
-    roll = h00 * a[0] + h10 * h * a[2] + h01 * b[0] + h11 * h * b[2]
-    pitch = h00 * a[1] + h10 * h * a[3] + h01 * b[1] + h11 * h * b[3]
-    return roll, pitch
+def _standing_plan(platform: PlatformPose = (0.0, 0.0, 0.0, 0.0)) -> StepPlan:
+    """The plan "at rest": the servos at the standing posture, the platform at ``platform``."""
+    refs = tuple(STANDING_POSTURE[j] for j in JOINTS)
+    return StepPlan(1, platform, platform, refs, refs)

@@ -215,3 +215,18 @@ def subtree_mass_com(
         mass += inertial.mass
         moment += inertial.mass * (p + R @ inertial.com)
     return mass, moment / mass
+
+
+@cache
+def target_limits() -> dict[str, tuple[float, float]]:
+    """Per joint, the tighter of the NAO table's and the URDF's limits (they differ by up to
+    3e-3 rad): a joint target within both is never clamped by the plant."""
+    from harness.robot.nao import JOINTS, joint_limits
+
+    urdf = load_urdf()
+    out = {}
+    for j in JOINTS:
+        lo, hi = joint_limits(j)
+        uj = urdf.joint(j)
+        out[j] = (max(lo, uj.lower), min(hi, uj.upper))
+    return out

@@ -9,8 +9,9 @@ from typing import Any
 
 from distributed.diagnostics.plugin import WorkerPlugin
 
+from harness.common.cpus import local_cpus, pin_process
 from harness.common.errors import HarnessError
-from harness.sweeps.executors import MAX_ATTEMPTS, Executor, local_cpus, lost_outcome, pin_process
+from harness.sweeps.executor import MAX_ATTEMPTS, Executor, lost_outcome
 from harness.sweeps.specs import TrialSpec
 from harness.sweeps.worker import Outcome, WorkOptions, error_row, run_spec
 

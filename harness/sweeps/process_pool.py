@@ -18,7 +18,8 @@ from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait
 from typing import Any
 
-from harness.sweeps.executors import MAX_ATTEMPTS, Executor, local_cpus, lost_outcome, pin_process
+from harness.common.cpus import local_cpus, pin_process
+from harness.sweeps.executor import MAX_ATTEMPTS, Executor, lost_outcome
 from harness.sweeps.specs import TrialSpec
 from harness.sweeps.worker import Outcome, WorkOptions, run_spec
 

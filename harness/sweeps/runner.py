@@ -14,7 +14,7 @@ import time
 from collections.abc import Iterable
 from typing import Any
 
-from harness.sweeps.executors import Executor
+from harness.sweeps.executor import Executor
 from harness.sweeps.progress import Progress
 from harness.sweeps.specs import TrialSpec
 from harness.sweeps.store import SweepStore

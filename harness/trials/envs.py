@@ -124,7 +124,7 @@ class PlatformBalanceEnv(gym.Env):
         if cpu is not None:
             # One CPU per plant in vector environments: the plant pins its solver to the CPU
             # its run starts on, and two processes that start on the same one would share it.
-            from harness.sweeps.executors import pin_process
+            from harness.common.cpus import pin_process
 
             pin_process(int(cpu))
         self.action_kind = action_space
@@ -333,7 +333,7 @@ def env_fns(n: int, **settings: Any) -> list[Any]:
     """
     from functools import partial
 
-    from harness.sweeps.executors import local_cpus
+    from harness.common.cpus import local_cpus
 
     cpus = local_cpus() or [None]
     here = os.getpid()

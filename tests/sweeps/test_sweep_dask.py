@@ -120,8 +120,8 @@ def test_a_sweep_killed_with_sigkill_resumes_with_every_trial_once(tmp_path, ser
 
 
 def test_our_local_cluster_puts_each_worker_on_its_own_cpu():
+    from harness.common.cpus import local_cpus
     from harness.sweeps.dask_pool import DaskExecutor
-    from harness.sweeps.executors import local_cpus
     from harness.sweeps.worker import WorkOptions
 
     if len(local_cpus()) < 2:

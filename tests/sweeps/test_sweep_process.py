@@ -12,7 +12,7 @@ import pytest
 from cli_helpers import run_harness
 from sweep_helpers import STANDING, read_trials, start_harness, wait_for_rows
 
-from harness.sweeps.executors import local_cpus
+from harness.common.cpus import local_cpus
 from harness.sweeps.process_pool import ProcessExecutor
 from harness.sweeps.progress import Progress
 from harness.sweeps.runner import Runner
