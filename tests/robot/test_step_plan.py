@@ -28,9 +28,10 @@ def test_the_goal_is_the_target_clamped_to_the_joint_limits() -> None:
     assert servo_goal([-2.0, 0.3, 5.0], [-1.0, -1.0, -1.0], [1.0, 1.0, 1.0]) == (-1.0, 0.3, 1.0)
 
 
-@pytest.mark.parametrize(
-    ("h", "nominal", "steps"), [(0.01, 0.01, 1), (0.01, 0.0025, 4), (0.01, 0.003, 4), (0.02, 0.01, 2)]
-)
+CASES = [(0.01, 0.01, 1), (0.01, 0.0025, 4), (0.01, 0.003, 4), (0.02, 0.01, 2)]
+
+
+@pytest.mark.parametrize(("h", "nominal", "steps"), CASES)
 def test_solver_steps_are_the_fewest_no_longer_than_nominal(h, nominal, steps) -> None:
     assert solver_steps(h, nominal) == steps
 
