@@ -70,7 +70,7 @@ def write_npz_atomic(path: Path, **arrays: np.ndarray) -> Path:
     fd, tmp = _atomic_target(path)
     try:
         with os.fdopen(fd, "wb") as f:
-            np.savez_compressed(f, **arrays)
+            np.savez_compressed(f, **arrays)  # type: ignore[arg-type]  # numpy's stub types allow_pickle only
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -83,7 +83,7 @@ class OutPath(click.Path):
     """A path option that refuses an empty value: ``Path("")`` would be the current folder,
     and ``--out=`` would silently write there."""
 
-    def convert(self, value, param, ctx):  # type: ignore[no-untyped-def]
+    def convert(self, value, param, ctx):
         if isinstance(value, str) and not value.strip():
             self.fail("is empty; give a path", param, ctx)
         return super().convert(value, param, ctx)

@@ -120,7 +120,8 @@ class PlantGeometry:
     def com(self) -> np.ndarray:
         """Whole-robot COM at rest (world = platform frame)."""
         m = sum(b.mass for b in self.bodies.values())
-        return sum(b.mass * b.com for b in self.bodies.values()) / m
+        total: np.ndarray = sum((b.mass * b.com for b in self.bodies.values()), np.zeros(3))
+        return total / m
 
     def support_polygon(self) -> np.ndarray:
         """Convex hull (counter-clockwise, x-y) of the eight FSR points at rest."""
@@ -152,8 +153,8 @@ def _merge(
 ) -> tuple[float, np.ndarray, np.ndarray]:
     """Mass, COM and inertia about the COM of rigidly joined parts (mass, com, inertia@com),
     all in one frame."""
-    m = sum(p[0] for p in parts)
-    c = sum(p[0] * p[1] for p in parts) / m
+    m = float(sum(p[0] for p in parts))
+    c: np.ndarray = sum((p[0] * p[1] for p in parts), np.zeros(3)) / m
     inertia = np.zeros((3, 3))
     for mi, ci, Ii in parts:
         r = ci - c

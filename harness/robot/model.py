@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -81,9 +82,9 @@ class ModelHandles:
     servo_data_nodes: dict[str, int]  # joint -> data node holding its continuous rotation
     # joint -> the servo's reference angle, a named symbolic Real in its torque law: set with
     # ``SetValue`` (about 1 µs), where the item's ``offset`` parameter cost 6-13 µs per call
-    servo_refs: dict[str, object] = field(default_factory=dict)
+    servo_refs: dict[str, Any] = field(default_factory=dict)
     # roll, pitch: the offsets of the platform constraints, named symbolic Reals likewise
-    platform_refs: tuple[object, ...] = ()
+    platform_refs: tuple[Any, ...] = ()
     settings: PlantSettings = field(default_factory=PlantSettings)
     # symbolic user functions must outlive the system (they hold the expression trees)
     keep_alive: list = field(default_factory=list)
@@ -175,7 +176,7 @@ def build_model(geometry: PlantGeometry, settings: PlantSettings) -> ModelHandle
     # ---- joints with position servos ----
     servos: dict[str, int] = {}
     servo_data: dict[str, int] = {}
-    servo_refs: dict[str, object] = {}
+    servo_refs: dict[str, Any] = {}
     for name, j in geometry.joints.items():
         A = _Z_TO_X if abs(j.axis[0]) > 0.5 else _Z_TO_Y
         m0 = mbs.AddMarker(

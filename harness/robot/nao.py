@@ -1,6 +1,6 @@
 """NAO H25 V5 leg names and limits shared by the plant, the sensors and the controllers.
 
-Numbers from DESIGN.md (URDF ``nao_v50.urdf`` and Aldebaran's tables); the plant reads the
+Numbers from the URDF ``nao_v50.urdf`` and Aldebaran's tables (docs/model.md); the plant reads the
 masses, COMs and inertias from the URDF itself.
 """
 

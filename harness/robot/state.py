@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -99,9 +100,12 @@ class StateReader:
             node = handles.body_nodes[side + "Foot"]
             points.append(position(node) + rotated(which, geometry.ankle_local[side]))
         total = sum(b.mass for b in geometry.bodies.values())
-        com = sum(
-            b.mass / total * position(handles.body_nodes[name])
-            for name, b in geometry.bodies.items()
+        com = cast(  # the mass-weighted sum of the bodies' position maps
+            np.ndarray,
+            sum(
+                b.mass / total * position(handles.body_nodes[name])
+                for name, b in geometry.bodies.items()
+            ),
         )
         points.append(com)
         self._map = np.vstack(points)  # (36, n2 + 37)

@@ -144,7 +144,7 @@ def parse_urdf(text: str) -> Urdf:
         if inertial is None:
             links[link.get("name", "")] = None
             continue
-        mass = float(inertial.find("mass").get("value"))  # type: ignore[union-attr]
+        mass = float(inertial.find("mass").get("value"))  # type: ignore[union-attr,arg-type]
         origin = inertial.find("origin")
         com = _floats(origin.get("xyz") if origin is not None else "0 0 0", 3, "inertial xyz")
         rpy = _floats(origin.get("rpy", "0 0 0") if origin is not None else "0 0 0", 3, "rpy")
@@ -180,8 +180,8 @@ def parse_urdf(text: str) -> Urdf:
         joints[j.get("name", "")] = Joint(
             name=j.get("name", ""),
             type=j.get("type", ""),
-            parent=j.find("parent").get("link"),  # type: ignore[union-attr]
-            child=j.find("child").get("link"),  # type: ignore[union-attr]
+            parent=j.find("parent").get("link"),  # type: ignore[union-attr,arg-type]
+            child=j.find("child").get("link"),  # type: ignore[union-attr,arg-type]
             xyz=xyz,
             rotation=rpy_matrix(rpy),
             axis=axis,

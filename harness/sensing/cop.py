@@ -5,8 +5,8 @@ Per foot, in its ankle frame (x forward, y left, sole plane), Eqs. 2-3::
     x_foot = sum_i x_i F_i / F_foot,   y_foot = sum_i y_i F_i / F_foot,   F_foot = sum_i F_i
 
 Robot CoP in the platform frame, Eqs. 4-5. The paper's X runs across the feet and its ``dx``
-separates them; here that axis is y (DESIGN.md). The left ankle is at (0, +d/2), the right
-at (0, -d/2), with d the feet distance measured every step::
+separates them; here that axis is y (frames: docs/model.md). The left ankle is at (0, +d/2),
+the right at (0, -d/2), with d the feet distance measured every step::
 
     x = (x_L F_L + x_R F_R) / (F_L + F_R)
     y = ((y_L + d/2) F_L + (y_R - d/2) F_R) / (F_L + F_R)

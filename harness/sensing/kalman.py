@@ -311,6 +311,6 @@ def _inv(S: np.ndarray) -> np.ndarray:
 try:  # pragma: no branch - present in every NumPy this project supports
     from numpy.linalg import _umath_linalg
 
-    _INV = _umath_linalg.inv
+    _INV: Any = _umath_linalg.inv
 except (ImportError, AttributeError):  # pragma: no cover
     _INV = None

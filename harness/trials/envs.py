@@ -208,7 +208,7 @@ class PlatformBalanceEnv(gym.Env):
         if self.trial_seed < 0:
             raise HarnessError(f"seed = {seed!r} must be >= 0")
         master, _ = self.trial.build(self.scenario, self.trial_seed)
-        phases = (0.0, 0.0)
+        phases: tuple[float, ...] = (0.0, 0.0)
         if settings["random_phase"]:
             if self.scenario.profile is not None:
                 raise HarnessError("random_phase applies to the sinusoid, not to a profile")
@@ -335,7 +335,7 @@ def env_fns(n: int, **settings: Any) -> list[Any]:
 
     from harness.common.cpus import local_cpus
 
-    cpus = local_cpus() or [None]
+    cpus: list[int | None] = [*local_cpus()] or [None]
     here = os.getpid()
     return [partial(_worker_env, here, cpus[i % len(cpus)], settings) for i in range(n)]
 

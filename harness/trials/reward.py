@@ -2,7 +2,7 @@
 
 * −10 at a fall;
 * +10 while the CoP is inside the stable region S_s: the desired CoP ± 0.005 m fore-aft
-  (x) and ± 0.010 m lateral (y) (the paper's X ± 0.01, Y ± 0.005 in its frame, DESIGN.md);
+  (x) and ± 0.010 m lateral (y) (the paper's X ± 0.01, Y ± 0.005 in its frame, whose X is y here);
 * otherwise exp(−½ (S − S_d)ᵀ Ψ⁻¹ (S − S_d)) with Ψ = 0.5·I.
 
 S_d holds the desired CoP and zero ankle rates. The ankle angles are not part of it: the

@@ -278,7 +278,7 @@ class Trial:
 
 
 def _observed_variables(m: Master) -> list[str]:
-    out = []
+    out: list[str] = []
     for name in ("platform", "plant", "sensors", "controller"):
         component = m.components[name]
         out.extend(f"{name}.{p}" for p in component.names("output"))

@@ -179,9 +179,9 @@ def test_table1_time_matched_error_by_hand_and_the_paper_values(tmp_path):
     # Without a fall the time-matched error is the standing-phase one.
     assert stood["cop_err_true_timematched_mean_m"] == pytest.approx(stood["cop_err_true_mean_m"])
 
-    # The paper's values, as DESIGN.md states them: CoP error 0.0125 m; 100 %-success
-    # bandwidth f_y up to 0.25 Hz, f_x up to 0.21 Hz; 38 deg pitch, 32 deg roll; Table 1's
-    # success rate at 0.0333 Hz, ±30 deg: 100 %.
+    # The paper's values, as harness/reproduce/paper.py cites them: CoP error 0.0125 m;
+    # 100 %-success bandwidth f_y up to 0.25 Hz, f_x up to 0.21 Hz; 38 deg pitch, 32 deg
+    # roll; Table 1's success rate at 0.0333 Hz, ±30 deg: 100 %.
     hrl = table[(table["source"] == "paper") & (table["controller"] == "hgp-dqn")].iloc[0]
     assert hrl["cop_err_true_mean_m"] == 0.0125
     assert (hrl["bandwidth_fy_max_hz"], hrl["bandwidth_fx_max_hz"]) == (0.25, 0.21)

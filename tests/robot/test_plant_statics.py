@@ -1,7 +1,7 @@
 """Plant statics and protocol: weight, CoP and COM at rest, tilted platform, prescribed
 platform motion, servo behaviour, reset and failure handling.
 
-Reference values are analytic: the robot's mass from DESIGN.md / the URDF, g, the geometry of
+Reference values are analytic: the robot's mass from the URDF, g, the geometry of
 a tilted plane; never the model's own earlier output.
 """
 
@@ -23,7 +23,7 @@ from harness.robot.plant import SOLVER_FAILURE, PlantComponent
 from harness.robot.profiles import SinusoidProfile
 from harness.robot.urdf import load_urdf
 
-TOTAL_MASS = 5.3054  # kg, DESIGN.md (sum of the URDF link masses)
+TOTAL_MASS = 5.3054  # kg, the sum of the URDF's link masses
 WEIGHT = TOTAL_MASS * G
 FSR_PORTS = tuple(f"fsr_{n}" for n in FSRS)
 STILL = SinusoidProfile()
