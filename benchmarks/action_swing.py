@@ -33,11 +33,10 @@ def swing(
 ) -> dict:
     from controller.ik import IKFamily, ik_targets
     from harness.cosim.component import Status
+    from harness.cosim.lifecycle import start_component
 
     plant.reset()
-    plant.setup_experiment(0.0)
-    plant.enter_initialization()
-    plant.exit_initialization()
+    start_component(plant, instantiate=False)
     n_ramp = max(1, round(spread / STEP))
     cops, t, fell = [], 0.0, False
     for k in range(round(duration / STEP)):

@@ -68,18 +68,16 @@ INPUTS = ("platform_roll", "platform_pitch", "platform_roll_rate", "platform_pit
 def plant_alone(duration: float) -> dict[str, float]:
     """One run of the plant alone, joints held (as ``plant_speed.py`` default)."""
     from harness.cosim.component import Status
+    from harness.cosim.lifecycle import start_component
     from harness.robot.plant import PlantComponent
     from harness.robot.profiles import SinusoidProfile
 
     profile = SinusoidProfile.from_degrees(mx_deg=5.0, fx=0.0333, my_deg=5.0, fy=0.0333)
-    plant = PlantComponent()
-    plant.instantiate()
-    plant.setup_experiment(0.0)
-    plant.enter_initialization()
+    plant = start_component(
+        PlantComponent(), values=dict(zip(INPUTS, profile.at(0.0), strict=True))
+    )
     vr_in = [plant.vr[n] for n in INPUTS]
     vr_out = [plant.vr[n] for n in plant.names("output")]
-    plant.set(vr_in, profile.at(0.0))
-    plant.exit_initialization()
     n = round(duration / STEP)
     wall0, cpu0 = time.perf_counter(), time.process_time()
     t = 0.0

@@ -29,23 +29,11 @@ for c·k_i < ω_z²·T, c = 0.16 m/rad the COM shift per rad of offset). The sec
 removes the lag of a plain integral behind the ramp of a slow platform (the pitch error at
 20° and 0.0333 Hz falls from 7 to 4 mm).
 
-Gains (:class:`AnklePDGains`, also parameter ports of the component so that a system file or
-an FMU host can change them) were tuned on the plant by grid search on tuning seeds (100,
-101; the tests use 0-9), one axis at a time and then both: 20° at 0.0333 Hz (roll, pitch,
-both), 15° at 0.0667 Hz, 10° at 0.1 Hz and 5° at 0.27 Hz, ranked by falls and then by the
-mean CoP error. The loop's stability edge measured there lies between k_i = 21 and 24 at T =
-0.25 s, and between T = 0.12 and 0.15 s at k_i = 12: c·k_i ∝ T as the rigid-body estimate
-says, with an effective ω_z² of about 14 s⁻² instead of 36 (servo compliance, the Kalman
-filter and the one-step delay add lag). The chosen k_i = 12, T = 0.25 s keep a factor of
-about 2 to that edge in gain and in T. k_p and k_d came out at 0: k_p = 1 rad/m falls at
-20°, and k_d = ±0.005 s on the filtered ankle rate raised the mean CoP error under 20° of
-pitch from 4.0 to 5.9-6.3 mm, because with stiff position servos the ankle rate carries the
-controller's own motion plus encoder noise, which the rate term feeds back into the targets.
-Measured result (tests/controller/test_controllers.py): at 20° roll and pitch, 0.0333 Hz, ten seeds,
-``hold`` falls in every seed at 4.0 s and ``ankle-pd`` stands in every seed with a mean CoP
-error of 21.8 mm, most of it the roll that the hip-roll limit (0.379 rad of lean) leaves
-uncompensated. Above about 0.15 Hz the loop (crossover about 2 rad/s, set by the zero)
-cannot follow the platform and helps little or not at all (``docs/decisions.md``).
+Gains (:class:`AnklePDGains`, also parameter ports, so that a system file or an FMU host
+can change them) were tuned on the plant by grid search on tuning seeds apart from the
+tests'; the search, the loop's measured stability edge and the results are in
+``docs/decisions.md``. Above about 0.15 Hz the loop (crossover about 2 rad/s, set by the
+zero) cannot follow the platform.
 """
 
 from __future__ import annotations

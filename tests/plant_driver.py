@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from harness.cosim.component import Status
+from harness.cosim.lifecycle import start_component
 from harness.robot.plant import PlantComponent
 from harness.robot.profiles import Profile
 
@@ -66,10 +67,8 @@ class Run:
 
 def start(plant: PlantComponent, profile: Profile, t0: float = 0.0) -> None:
     """setup_experiment .. exit_initialization with the platform at ``profile(t0)``."""
-    plant.setup_experiment(t0)
-    plant.enter_initialization()
-    plant.set([plant.vr[n] for n in PLATFORM_INPUTS], profile.at(t0))
-    plant.exit_initialization()
+    pose = dict(zip(PLATFORM_INPUTS, profile.at(t0), strict=True))
+    start_component(plant, t0, values=pose, instantiate=False)
 
 
 def drive(

@@ -27,6 +27,7 @@ from controller.registry import available, describe, load_class
 from harness.cosim.component import Status
 from harness.cosim.export import export_controller_fmu, validate
 from harness.cosim.fmu import FMUComponent
+from harness.cosim.lifecycle import start_component
 from harness.cosim.spec import check_ports
 from harness.robot.nao import JOINTS, STANDING_POSTURE
 from harness.trials.scenario import Scenario
@@ -49,12 +50,7 @@ def ankle_pd_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def start(controller: Controller, **parameters: float) -> None:
-    controller.instantiate()
-    controller.setup_experiment(0.0)
-    controller.enter_initialization()
-    for name, value in parameters.items():
-        controller.set_value(name, value)
-    controller.exit_initialization()
+    start_component(controller, values=parameters)
 
 
 def step(

@@ -14,6 +14,7 @@ from controller.ik import ACTION_LIMIT, ACTIONS, NO_CHANGE, ik_targets
 from harness.common.errors import HarnessError
 from harness.cosim.component import Status
 from harness.cosim.export import export_controller_fmu
+from harness.cosim.lifecycle import start_component
 from harness.robot.nao import JOINTS
 from harness.trials.scenario import Scenario
 from harness.trials.trial import Trial
@@ -37,12 +38,7 @@ class Scripted(DiscreteActionController):
 
 
 def start(c: DiscreteActionController, **parameters: float) -> None:
-    c.instantiate()
-    c.setup_experiment(0.0)
-    c.enter_initialization()
-    for name, value in parameters.items():
-        c.set_value(name, value)
-    c.exit_initialization()
+    start_component(c, values=parameters)
 
 
 def step(c: DiscreteActionController, n: int) -> dict[str, float]:

@@ -15,6 +15,7 @@ from plant_driver import Held, drive, start
 
 from harness.common.errors import HarnessError
 from harness.cosim.component import Causality, Status
+from harness.cosim.lifecycle import start_component
 from harness.cosim.spec import check_ports
 from harness.robot.exudyn_loader import exu
 from harness.robot.geometry import G, standing_geometry
@@ -317,18 +318,12 @@ def test_model_figure(tmp_path) -> None:
 def test_initial_state_moves_with_a_moving_platform() -> None:
     """Started on a tilted, rotating platform the robot is carried along as a rigid whole:
     every body at the rotated rest pose, with the platform's angular velocity."""
-    plant = PlantComponent(pivot_z=-0.05)
-    plant.instantiate()
     roll, pitch, droll, dpitch = 0.1, -0.05, 0.3, -0.2
-    plant.setup_experiment(0.0)
-    plant.enter_initialization()
-    for name, value in zip(
-        ("platform_roll", "platform_pitch", "platform_roll_rate", "platform_pitch_rate"),
-        (roll, pitch, droll, dpitch),
-        strict=True,
-    ):
-        plant.set_value(name, value)
-    plant.exit_initialization()
+    platform = dict(
+        platform_roll=roll, platform_pitch=pitch, platform_roll_rate=droll,
+        platform_pitch_rate=dpitch,
+    )  # fmt: skip
+    plant = start_component(PlantComponent(pivot_z=-0.05), values=platform)
     mbs = plant.handles.mbs
     out = exu.OutputVariableType
     cr, sr = math.cos(roll), math.sin(roll)

@@ -9,6 +9,7 @@ import pytest
 
 from harness.common.errors import HarnessError
 from harness.cosim.component import Status
+from harness.cosim.lifecycle import start_component
 from harness.cosim.spec import check_ports
 from harness.robot.platform import PlatformComponent
 from harness.robot.profiles import CsvProfile, RampProfile, SinusoidProfile
@@ -16,10 +17,7 @@ from harness.robot.profiles import CsvProfile, RampProfile, SinusoidProfile
 
 def _run(platform: PlatformComponent, h: float, n: int, t0: float = 0.0) -> np.ndarray:
     """Outputs (roll, pitch, roll_rate, pitch_rate) at t0, t0+h, ..., t0+n h."""
-    platform.instantiate()
-    platform.setup_experiment(t0)
-    platform.enter_initialization()
-    platform.exit_initialization()
+    start_component(platform, t0)
     out = [platform.get_value(x) for x in ("roll", "pitch", "roll_rate", "pitch_rate")]
     rows = [out]
     t = t0
