@@ -12,7 +12,7 @@ Fixtures (all session-scoped: every FMU is built once per test run):
 * ``c_fmus``: dict name -> path of the C FMUs of ``fmu_sources/<name>.c`` (``stair``,
   ``feedthrough``, ``csource``, ``clag``, ``cgain``; see :mod:`c_fmus`), compiled with the host
   C compiler; tests using them are skipped without one.
-* ``hold_fmu``: the built-in ``hold`` controller exported with :mod:`harness.cosim.export`.
+* ``hold_fmu``: the built-in ``hold`` controller exported with :mod:`controller.export`.
 * ``probe_fmu``: the test controller ``fmu_sources/probe_controller.py`` exported as
   ``probe_controller:ProbeController`` (shipped inside the FMU).
 
@@ -163,14 +163,14 @@ def c_fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
 
 @pytest.fixture(scope="session")
 def hold_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    from harness.cosim.export import export_controller_fmu
+    from controller.export import export_controller_fmu
 
     return export_controller_fmu("hold", tmp_path_factory.mktemp("hold") / "hold.fmu")
 
 
 @pytest.fixture(scope="session")
 def probe_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    from harness.cosim.export import export_controller_fmu
+    from controller.export import export_controller_fmu
 
     with fmu_sources_on_path():
         return export_controller_fmu(

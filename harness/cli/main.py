@@ -33,6 +33,7 @@ def cli(verbose: bool) -> None:
 @click.option("--force", is_flag=True, help="Replace --out if it exists.")
 def cosim(system: Path, out: Path, force: bool) -> None:
     """Run the co-simulation described by a SYSTEM file (TOML) and write its variables to CSV."""
+    from controller.registry import load_class
     from harness.common.outputs import check_new_file
     from harness.cosim.system import run_system
 
@@ -41,7 +42,7 @@ def cosim(system: Path, out: Path, force: bool) -> None:
     if not system.is_file():
         raise HarnessError(f"SYSTEM {str(system)!r}: no such file; give a system file (TOML)")
     check_new_file(out, "--out", force)
-    result, written = run_system(system, out)
+    result, written = run_system(system, out, resolve=load_class)
     click.echo(f"{written}: {result.reason} at t = {result.time:g} s after {result.steps} steps")
     if not result.ok:
         click.echo(f"harness: {result.status.name.lower()}: {result.message}", err=True)
@@ -264,7 +265,7 @@ def replay(log: Path, out: Path, fps: float, speed: float, size: int) -> None:
 @click.option("--force", is_flag=True, help="Replace --out if it exists.")
 def export_fmu(controller_name: str, out: Path, force: bool) -> None:
     """Export a controller as an FMI 2.0 co-simulation FMU (pythonfmu), validated with FMPy."""
-    from harness.cosim.export import export_controller_fmu
+    from controller.export import export_controller_fmu
 
     path = export_controller_fmu(controller_name, out, overwrite=force)
     click.echo(f"{path}: FMI 2.0 co-simulation FMU of controller {controller_name!r}")

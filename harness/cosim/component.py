@@ -24,6 +24,8 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
+from harness.common.errors import HarnessError
+
 
 class Status(enum.IntEnum):
     """FMI 2.0 status codes (fmi2Status)."""
@@ -37,6 +39,8 @@ class Status(enum.IntEnum):
 
 
 class Causality(enum.StrEnum):
+    """FMI 2.0 causality of a port: what it is to the outside (an input, an output, ...)."""
+
     PARAMETER = "parameter"
     INPUT = "input"
     OUTPUT = "output"
@@ -46,6 +50,8 @@ class Causality(enum.StrEnum):
 
 
 class Variability(enum.StrEnum):
+    """FMI 2.0 variability of a port: when its value may change."""
+
     CONSTANT = "constant"
     FIXED = "fixed"
     TUNABLE = "tunable"
@@ -54,6 +60,8 @@ class Variability(enum.StrEnum):
 
 
 class PortType(enum.StrEnum):
+    """FMI 2.0 type of a port's value (an enumeration is read and written as an Integer)."""
+
     REAL = "Real"
     INTEGER = "Integer"
     BOOLEAN = "Boolean"
@@ -93,6 +101,33 @@ class PortInfo:
         )
 
 
+_CONVERT: dict[PortType, Callable[[Any], Any]] = {
+    PortType.REAL: float,
+    PortType.INTEGER: int,
+    PortType.BOOLEAN: bool,
+    PortType.STRING: str,
+}
+_ZERO = {PortType.REAL: 0.0, PortType.INTEGER: 0, PortType.BOOLEAN: False, PortType.STRING: ""}
+
+
+def convert_value(port_type: PortType, value: Any) -> Any:
+    """``value`` as the Python type of a port of ``port_type`` (float, int, bool or str).
+
+    The one conversion by port type: native components, FMUs and declarations use it, so
+    that a value set anywhere is stored as the same object type.
+    """
+    return _CONVERT[port_type](value)
+
+
+def parse_start(text: str | None, port_type: PortType) -> Any:
+    """A start value as a modelDescription writes it (text, or None: the type's zero)."""
+    if text is None:
+        return _ZERO[port_type]
+    if port_type is PortType.BOOLEAN:
+        return text.strip() in ("true", "1")
+    return convert_value(port_type, text)
+
+
 def default_initial(causality: Causality, variability: Variability) -> str:
     """FMI 2.0's default of ``initial`` for a causality and variability (its table 3)."""
     if causality is Causality.INPUT or causality is Causality.INDEPENDENT:
@@ -124,12 +159,8 @@ def Port(  # noqa: N802 - reads like a declaration, as in FMI tooling
         else:
             variability = "discrete"
     port_type = PortType(type)
-    if port_type is PortType.BOOLEAN:
-        start = bool(start)
-    elif port_type is PortType.INTEGER:
-        start = int(start)
-    elif port_type is PortType.REAL:
-        start = float(start)
+    if port_type is not PortType.STRING:  # a String start is kept as declared
+        start = convert_value(port_type, start)
     cause, var = Causality(causality), Variability(variability)
     return PortInfo(
         name=name,
@@ -172,6 +203,10 @@ class Component:
 
     ``terminated``: set by a component that ends the simulation from inside (FMI's
     fmi2Terminated): the master then ends the run normally at the last completed step.
+
+    ``message``: why the last ``do_step`` failed (or ended the run), for the run's result.
+    ``can_handle_variable_step``: whether the communication step may change during a run
+    (FMI's canHandleVariableCommunicationStepSize), which a shortened last step needs.
     """
 
     ports: ClassVar[Sequence[PortInfo]] = ()
@@ -179,7 +214,9 @@ class Component:
     direct_feedthrough: ClassVar[bool] = True
     dependencies: ClassVar[dict[str, Sequence[str]]] = {}
     description: ClassVar[str] = ""
+    can_handle_variable_step: bool = True
     terminated: bool = False
+    message: str = ""
 
     def __init__(self, name: str = "", ports: Sequence[PortInfo] | None = None) -> None:
         declared = list(ports if ports is not None else type(self).ports)
@@ -199,6 +236,7 @@ class Component:
 
     # ---- port access -------------------------------------------------------------------
     def port(self, name: str) -> PortInfo:
+        """The port ``name``; a :class:`KeyError` listing the ports if there is none."""
         try:
             return self.port_list[self.vr[name]]
         except KeyError:
@@ -217,10 +255,12 @@ class Component:
         }
 
     def get(self, vrs: Sequence[int]) -> list[Any]:
+        """The values of the ports with value references ``vrs`` (FMI's fmi2Get*)."""
         values = self.values
         return [values[r] for r in vrs]
 
     def set(self, vrs: Sequence[int], values: Iterable[Any]) -> None:
+        """Set the ports with value references ``vrs`` (FMI's fmi2Set*), unchecked."""
         own = self.values
         for r, v in zip(vrs, values, strict=True):
             own[r] = v
@@ -256,10 +296,23 @@ class Component:
 
         return setter
 
+    def make_transfer(
+        self, names: Sequence[str], target: Component, target_names: Sequence[str]
+    ) -> tuple[Callable[[], Any], Callable[..., None]] | None:
+        """A faster ``(fetch, store)`` pair than getter and setter for moving ``names`` of this
+        component into ``target_names`` of ``target``, or None (the default): the master
+        then moves the values with :meth:`make_getter` and ``target``'s :meth:`make_setter`.
+        An FMU offers one towards another FMU (:meth:`FMUComponent.make_transfer`).
+        """
+        return None
+
     def get_value(self, name: str) -> Any:
+        """The current value of port ``name``."""
         return self.values[self.port(name).value_reference]
 
     def set_value(self, name: str, value: Any) -> None:
+        """Set port ``name`` (an input, a parameter or an initial="exact" output) to
+        ``value`` converted to the port's type."""
         port = self.port(name)
         if port.causality not in (Causality.INPUT, Causality.PARAMETER) and not (
             port.start_settable
@@ -268,15 +321,10 @@ class Component:
                 f"component {self.name!r}: port {name!r} is an {port.causality.value}, "
                 'only inputs and parameters (and outputs with initial="exact") can be set'
             )
-        if port.type is PortType.REAL:
-            value = float(value)
-        elif port.type is PortType.INTEGER:
-            value = int(value)
-        elif port.type is PortType.BOOLEAN:
-            value = bool(value)
-        self.values[port.value_reference] = value
+        self.values[port.value_reference] = convert_value(port.type, value)
 
     def names(self, causality: str | Causality) -> list[str]:
+        """The names of the ports of ``causality``, in declaration order."""
         c = Causality(causality)
         return [p.name for p in self.port_list if p.causality is c]
 
@@ -285,6 +333,7 @@ class Component:
         """Allocate resources. Called once, before the first ``setup_experiment``."""
 
     def setup_experiment(self, start_time: float = 0.0, stop_time: float | None = None) -> None:
+        """Start (and stop, if known) of the run; the component's time goes to the start."""
         self.start_time = start_time
         self.stop_time = stop_time
         self.time = start_time
@@ -315,3 +364,40 @@ def check_finite(name: str, value: float) -> float:
     if not math.isfinite(value):
         raise ValueError(f"{name} = {value!r} is not a finite number")
     return value
+
+
+_TYPE_NEEDS = {
+    PortType.REAL: "a number",
+    PortType.INTEGER: "a whole number",
+    PortType.BOOLEAN: "true or false",
+    PortType.STRING: "a string",
+}
+
+
+def checked_value(what: str, port: PortInfo, value: Any) -> Any:
+    """``value`` converted to the type of ``port``, or a one-line error naming both.
+
+    Stricter than :func:`convert_value`, for values a user writes (a system file, an
+    event): a Boolean is not a number, a Real is not a whole number unless it is integral.
+    """
+    t = port.type
+    ok: Any = None
+    if t is PortType.REAL:
+        if isinstance(value, int | float) and not isinstance(value, bool):
+            ok = float(value)
+    elif t is PortType.INTEGER:
+        if isinstance(value, int) and not isinstance(value, bool):
+            ok = value
+        elif isinstance(value, float) and value.is_integer():
+            ok = int(value)
+    elif t is PortType.BOOLEAN:
+        if isinstance(value, bool):
+            ok = value
+    elif isinstance(value, str):
+        ok = value
+    if ok is None:
+        raise HarnessError(
+            f"{what} = {value!r}: {port.name} is a {t.value} {port.causality.value}, "
+            f"it takes {_TYPE_NEEDS[t]}"
+        )
+    return ok

@@ -96,9 +96,11 @@ class Observer:
         return record
 
     def clear(self) -> None:
+        """Forget the rows recorded so far (the next episode starts empty)."""
         self.rows.clear()
 
     def to_dataframe(self) -> pd.DataFrame:
+        """The recording: column ``time`` and one per variable, typed as pandas would."""
         if not self.rows:
             return pd.DataFrame(columns=self.columns)
         recorded = list(zip(*self.rows, strict=True))

@@ -26,6 +26,8 @@ KINDS = ("platform", "plant", "sensors", "controller")
 
 @dataclass(frozen=True)
 class SpecPort:
+    """One port of a spec, as its modelDescription declares it (start as text, or None)."""
+
     name: str
     causality: str
     type: str
@@ -34,6 +36,7 @@ class SpecPort:
 
 
 def spec_path(kind: str) -> Path:
+    """The spec file ``fmu_specs/<kind>.xml``; an unknown kind is a :class:`HarnessError`."""
     if kind not in KINDS:
         raise HarnessError(f"unknown component kind {kind!r}; known kinds: {', '.join(KINDS)}")
     return SPEC_DIR / f"{kind}.xml"
@@ -56,6 +59,7 @@ def load_spec(kind: str) -> tuple[SpecPort, ...]:
 
 
 def spec_ports(kind: str, causality: str) -> list[str]:
+    """The names of the spec's ports of ``causality``, in the spec's order."""
     return [p.name for p in load_spec(kind) if p.causality == causality]
 
 
@@ -96,14 +100,42 @@ def check_ports(component_name: str, ports: dict[str, PortInfo], kind: str) -> N
 
 def ports_from_spec(kind: str) -> list[PortInfo]:
     """The spec's ports as :class:`PortInfo` declarations, for native components to reuse."""
-    from harness.cosim.component import Port
+    from harness.cosim.component import Port, parse_start
 
     out = []
     for sp in load_spec(kind):
-        start = sp.start
-        if start is None:
-            start = 0.0 if sp.type == "Real" else (False if sp.type == "Boolean" else 0)
-        elif sp.type == "Boolean" and isinstance(start, str):
-            start = start == "true"
+        start = parse_start(sp.start, PortType(sp.type))  # type: ignore[arg-type]
         out.append(Port(sp.name, sp.causality, type=sp.type, start=start, unit=sp.unit))
     return out
+
+
+def check_connection(source: str, sinfo: PortInfo, target: str, dinfo: PortInfo) -> str:
+    """Raise :class:`HarnessError` if output ``source`` cannot feed input ``target``.
+
+    Causalities, types and the declared units of Real ports must agree; a unit declared on
+    one end only is accepted, and the warning naming the port is returned ("" if none).
+    """
+    where = f"connection {source} -> {target}"
+    if sinfo.causality is not Causality.OUTPUT:
+        raise HarnessError(
+            f"{where}: {source} is a {sinfo.causality.value}, a connection starts at an output"
+        )
+    if dinfo.causality is not Causality.INPUT:
+        raise HarnessError(
+            f"{where}: {target} is a {dinfo.causality.value}, a connection ends at an input"
+        )
+    if sinfo.type is not dinfo.type:
+        raise HarnessError(f"{where}: type {sinfo.type.value} cannot feed {dinfo.type.value}")
+    if sinfo.type is not PortType.REAL:
+        return ""
+    if sinfo.unit and dinfo.unit and sinfo.unit != dinfo.unit:
+        raise HarnessError(
+            f"{where}: unit {sinfo.unit!r} of {source} differs from unit {dinfo.unit!r} of "
+            f"{target}; connected Real ports must declare the same unit (or none)"
+        )
+    if bool(sinfo.unit) != bool(dinfo.unit):
+        missing, other, unit = (
+            (source, target, dinfo.unit) if not sinfo.unit else (target, source, sinfo.unit)
+        )
+        return f"{where}: {missing} declares no unit; taken as {unit!r}, the unit of {other}"
+    return ""

@@ -13,7 +13,9 @@ Schema::
     [[component]]
     name = "lag"
     fmu = "models/lag.fmu"        # relative to this file; or: class = "package.module:Class"
-                                  # or a registered controller: class = "ankle-pd"
+                                  # or a plug-in name: class = "ankle-pd" (looked up
+                                  # by the resolver the caller passes, e.g. the CLI's
+                                  # registered controllers)
     kind = "controller"           # optional: check against fmu_specs/<kind>.xml
     parameters = { k = 2.0 }      # start values of parameters, free inputs and outputs
                                   # with initial="exact"; checked against the port's type
@@ -36,12 +38,20 @@ from __future__ import annotations
 
 import importlib
 import tomllib
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeAlias
 
 from harness.common.errors import HarnessError
 from harness.cosim.component import Component
-from harness.cosim.master import ALGORITHMS, Master
+from harness.cosim.master import ALGORITHMS, Master, RunResult
+
+Resolver: TypeAlias = Callable[[str], type]
+"""Turns a plug-in name of a system file (``class = "ankle-pd"``) into a component class.
+
+The core knows no plug-ins: the caller passes the lookup (the CLI passes
+``controller.registry.load_class``), so that system files can name registered components.
+"""
 
 _TOP_KEYS = {"experiment", "component", "connection", "event", "output"}
 _EXPERIMENT_KEYS = {"start", "stop", "step", "algorithm", "stop_when", "shorten_last_step"}
@@ -66,7 +76,7 @@ def _unknown_keys(table: dict[str, Any], allowed: set[str], where: str) -> None:
 
 
 def load_class(spec: str, where: str) -> type:
-    """Import ``"package.module:Class"``."""
+    """Import ``"package.module:Class"``; ``where`` names the table in errors."""
     module_name, colon, attr = spec.partition(":")
     if not colon or not module_name or not attr:
         raise HarnessError(f"{where}: class = {spec!r} must look like 'package.module:Class'")
@@ -80,7 +90,14 @@ def load_class(spec: str, where: str) -> type:
     return cls
 
 
-def build_component(entry: dict[str, Any], base_dir: Path, where: str) -> Component:
+def build_component(
+    entry: dict[str, Any], base_dir: Path, where: str, resolve: Resolver | None = None
+) -> Component:
+    """The component of one ``[[component]]`` table (an FMU, a class, or a plug-in name).
+
+    ``resolve`` looks up a ``class`` that is not ``package.module:Class``; without one such a
+    name is refused.
+    """
     name = entry.get("name")
     if not isinstance(name, str) or not name:
         raise HarnessError(f"{where}: 'name' must be a non-empty string")
@@ -101,11 +118,14 @@ def build_component(entry: dict[str, Any], base_dir: Path, where: str) -> Compon
     target = str(entry["class"])
     if ":" in target:
         cls = load_class(target, where)
+    elif resolve is not None:
+        # A plug-in name, e.g. a registered controller (`harness controllers`): "ankle-pd".
+        cls = resolve(target)
     else:
-        # A registered controller name (`harness controllers`), e.g. class = "ankle-pd".
-        from controller.registry import load_class as load_controller
-
-        cls = load_controller(target)
+        raise HarnessError(
+            f"{where}: class = {target!r} is a plug-in name, but no resolver of names was "
+            "given; use 'package.module:Class'"
+        )
     options = entry.get("options", {})
     if not isinstance(options, dict):
         raise HarnessError(f"{where}: 'options' must be a table")
@@ -115,14 +135,17 @@ def build_component(entry: dict[str, Any], base_dir: Path, where: str) -> Compon
         raise HarnessError(f"{where}: cannot construct {entry['class']} ({exc})") from None
     if not isinstance(component, Component):
         raise HarnessError(f"{where}: {entry['class']} is not a harness Component")
-    if kind and kind != getattr(component, "kind", ""):
+    if kind and kind != component.kind:
         # A class that does not declare the kind is still checked against the named spec.
-        component.kind = kind
+        component.kind = kind  # type: ignore[misc]  # a per-instance kind
     return component
 
 
-def load_system(path: str | Path) -> tuple[Master, list[str]]:
-    """Build the master of a system file; returns it and the output variable names."""
+def load_system(path: str | Path, resolve: Resolver | None = None) -> tuple[Master, list[str]]:
+    """Build the master of a system file; returns it and the output variable names.
+
+    ``resolve``: the lookup of plug-in names in ``class`` (see :data:`Resolver`).
+    """
     path = Path(path)
     if not path.is_file():
         raise HarnessError(f"system file {str(path)!r} does not exist")
@@ -156,7 +179,7 @@ def load_system(path: str | Path) -> tuple[Master, list[str]]:
     for i, entry in enumerate(components):
         where = f"[[component]] #{i + 1}"
         _unknown_keys(entry, _COMPONENT_KEYS, where)
-        master.add(build_component(entry, path.parent, where))
+        master.add(build_component(entry, path.parent, where, resolve))
     for entry in components:
         parameters = entry.get("parameters", {})
         if not isinstance(parameters, dict):
@@ -185,9 +208,14 @@ def load_system(path: str | Path) -> tuple[Master, list[str]]:
     return master, [str(v) for v in variables]
 
 
-def run_system(path: str | Path, out: str | Path) -> tuple[Any, Path]:
-    """Run a system file and write its output CSV (``time`` + one column per variable)."""
-    master, variables = load_system(path)
+def run_system(
+    path: str | Path, out: str | Path, resolve: Resolver | None = None
+) -> tuple[RunResult, Path]:
+    """Run a system file and write its output CSV (``time`` + one column per variable).
+
+    ``resolve``: the lookup of plug-in names in ``class`` (see :data:`Resolver`).
+    """
+    master, variables = load_system(path, resolve)
     observer = master.observe(variables)
     try:
         result = master.run()

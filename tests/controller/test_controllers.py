@@ -21,11 +21,12 @@ from plugin_helpers import PLUGIN_DIST
 
 from controller.ankle_pd import AnklePDController, AnklePDGains
 from controller.base import STATE_INPUTS, Controller
+from controller.export import export_controller_fmu
 from controller.ik import ACTIONS, OFFSET_LIMITS, ik_targets
 from controller.random import RandomController
 from controller.registry import available, describe, load_class
 from harness.cosim.component import Status
-from harness.cosim.export import export_controller_fmu, validate
+from harness.cosim.export import validate
 from harness.cosim.fmu import FMUComponent
 from harness.cosim.spec import check_ports
 from harness.robot.nao import JOINTS, STANDING_POSTURE

@@ -10,10 +10,10 @@ import pytest
 
 from controller.base import STATE_INPUTS
 from controller.discrete import DiscreteActionController, decision_steps
+from controller.export import export_controller_fmu
 from controller.ik import ACTION_LIMIT, ACTIONS, NO_CHANGE, ik_targets
 from harness.common.errors import HarnessError
 from harness.cosim.component import Status
-from harness.cosim.export import export_controller_fmu
 from harness.robot.nao import JOINTS
 from harness.trials.scenario import Scenario
 from harness.trials.trial import Trial

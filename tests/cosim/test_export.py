@@ -13,10 +13,11 @@ from conftest import fmu_sources_on_path
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
+from controller.export import export_controller_fmu, resolve_controller
 from controller.hold import HoldController
 from harness.common.errors import HarnessError
 from harness.cosim.component import Component, Status
-from harness.cosim.export import export_controller_fmu, resolve_controller, validate
+from harness.cosim.export import validate
 from harness.cosim.fmu import FMUComponent
 from harness.cosim.master import Master
 from harness.cosim.spec import load_spec, ports_from_spec, spec_path

@@ -21,7 +21,7 @@ import fmpy
 import pytest
 from conftest import FMU_SOURCES
 
-from harness.cosim.export import export_controller_fmu
+from controller.export import export_controller_fmu
 from harness.robot.nao import STANDING_POSTURE
 
 ROOT = Path(__file__).resolve().parents[2]
