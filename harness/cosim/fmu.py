@@ -353,7 +353,7 @@ class FMUComponent(FMIStatusHandling, Component):
             return Status.ERROR
         try:
             # noSetFMUStatePriorToCurrentPoint = 1 (fmi2Boolean is a C int): no rollback.
-            status = self._do_step(handle, _c_double(t), _c_double(h), 1)
+            status = self._do_step(handle, _c_double(t), _c_double(h), 1)  # type: ignore[misc]
         except Exception as e:  # a ctypes-level failure: report, never propagate
             self.message = f"fmi2DoStep failed: {one_line(e)}"
             self._state = FAILED

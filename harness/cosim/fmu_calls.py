@@ -16,7 +16,7 @@ from harness.cosim.component import PortInfo, PortType
 if TYPE_CHECKING:
     from harness.cosim.fmu import FMUComponent
 
-_CTYPES = {
+_CTYPES: dict[PortType, Any] = {
     PortType.REAL: ctypes.c_double,
     PortType.INTEGER: ctypes.c_int,
     PortType.BOOLEAN: ctypes.c_int,
@@ -45,7 +45,7 @@ _RAW = ctypes.CFUNCTYPE(ctypes.c_int)
 
 def raw(function: Any) -> Any:
     """``function`` (a ctypes function of a loaded FMU) without argument conversion."""
-    return _RAW(ctypes.cast(function, ctypes.c_void_p).value)
+    return _RAW(ctypes.cast(function, ctypes.c_void_p).value)  # type: ignore[arg-type]
 
 
 _raw = raw
