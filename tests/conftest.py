@@ -23,6 +23,7 @@ Helpers importable by test modules (``from conftest import ...``): :func:`rewrit
 from __future__ import annotations
 
 import contextlib
+import os
 import shutil
 import subprocess
 import sys
@@ -34,6 +35,15 @@ import pytest
 from plugin_helpers import plugin_installed  # noqa: F401 - the fixture of the tests that install tests/plugin_pkg
 
 FMU_SOURCES = Path(__file__).resolve().parent / "fmu_sources"
+
+# One torch (OpenMP) thread per test worker, set before anything imports torch: the suite runs
+# one worker per core, and torch's default of one thread per core in each worker
+# oversubscribes the cores, where OpenMP's waiting threads spin. Measured on a GP table build
+# like tests/gp/test_gp_table.py's, on two cores with other jobs running: 224 s of CPU with
+# two threads, 37 s with one, the same table. Subprocesses (the CLI under test) inherit it.
+if "PYTEST_XDIST_WORKER" in os.environ:
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    os.environ.setdefault("MKL_NUM_THREADS", "1")
 
 # ModelStructure of each pythonfmu test FMU: output -> inputs it depends on directly.
 # pythonfmu would declare every output as depending on every input.

@@ -217,7 +217,7 @@ def patch_model_description(
         )
         root.insert(position, unit_defs)
 
-    inputs = [v.get("name") for v in variables if v.get("causality") == "input"]
+    inputs = [v.get("name", "") for v in variables if v.get("causality") == "input"]
     outputs = [v for v in variables if v.get("causality") == "output"]
     for old in root.findall("ModelStructure"):
         root.remove(old)
@@ -225,7 +225,7 @@ def patch_model_description(
     if outputs:
         node = ET.SubElement(structure, "Outputs")
         for v in outputs:
-            name = v.get("name")
+            name = v.get("name", "")
             deps = (
                 inputs if dependencies is None or name not in dependencies else dependencies[name]
             )
