@@ -1,30 +1,29 @@
 """``harness reproduce``: the paper's evaluation experiments as commands.
 
 ``fig6``, ``fig7`` (CoP samples and bounds per frequency), ``fig8`` (bandwidth map), ``fig9``
-(largest magnitudes) and ``table1`` run on the sweep machinery of :mod:`harness.cli.sweep`
-(folder, manifest, resume, executors) with the paper's settings; ``--scale quick|paper``
-picks the sizes. Every option is checked, and every controller built once, before anything
+(largest magnitudes) and ``table1`` run on the sweep machinery of
+:mod:`harness.sweeps.orchestrate` (folder, manifest, resume, executors) with the paper's
+settings; ``--scale quick|paper`` picks the sizes. Every option is checked, and every controller built once, before anything
 is written or run; a bad one ends with one line and exit status 2 (:func:`harness.cli.main`).
 
 Adding an experiment from another module, e.g. ``fig4b`` in ``harness/reproduce/learning.py``:
-decorate its click command with :func:`reproduce_options` (or only :func:`scale_option`),
-pick its sizes with :func:`resolve_scale`, and add one line to :data:`LAZY_COMMANDS`
-(````). Lazy registration imports the module only
-when its command runs, so that module may import this one without an import cycle.
+decorate its click command with :func:`reproduce_options` (or only
+:func:`harness.reproduce.scales.scale_option`), pick its sizes with
+:func:`harness.reproduce.scales.resolve_scale`, and add one line to :data:`LAZY_COMMANDS`
+(``"fig4b": "harness.reproduce.learning:fig4b"``). Lazy registration imports the module only
+when its command runs, so ``harness --help`` does not import what the experiments need.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import importlib
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any
 
 import click
 
 from harness.cli.sweep import (
-    Common,
     apply_options,
     check_controller,
     check_seeds,
@@ -34,18 +33,19 @@ from harness.cli.sweep import (
     duration_option_list,
     executor_fields,
     executor_option_list,
+    report,
     search_magnitudes,
 )
 from harness.common.errors import HarnessError
 from harness.common.outputs import OutPath
 from harness.reproduce import paper
+from harness.reproduce.scales import default_out, resolve_scale, scale_option
 from harness.sweeps import ranges
+from harness.sweeps.orchestrate import SweepOptions
 
-SCALES = ("quick", "paper")
 DEFAULT_CONTROLLER = "hgp-dqn"  # the paper's trained hybrid controller
 # Table 1: the hybrid, its two halves alone (the paper's Fig. 5) and the classical baseline.
 TABLE1_CONTROLLERS = ("hgp-dqn", "hgp", "dqn", "ankle-pd")
-RESULTS = Path("results/reproduce")
 # Defaults of the options (the modules that run the experiments are imported only to run one).
 TRAINING_MAGNITUDE_DEG = paper.TRAINING_MAGNITUDE_DEG.value  # Figs. 6-9
 FIG6_FY_HZ = paper.TRAINING_FREQUENCY_HZ.value
@@ -56,38 +56,8 @@ LAZY_COMMANDS: dict[str, str] = {
     "fig5": "harness.reproduce.learning:fig5",
 }
 
-Preset = TypeVar("Preset")
-
-
-# ---- the --scale option, for every experiment -----------------------------------------------
-def scale_option(f: Callable) -> Callable:
-    """``--scale quick|paper`` (default quick); turn it into sizes with :func:`resolve_scale`."""
-    return click.option(
-        "--scale",
-        type=click.Choice(SCALES),
-        default="quick",
-        show_default=True,
-        help="quick: coarse and small (minutes on 2 cores); paper: the paper's sizes.",
-    )(f)
-
-
-def resolve_scale(scale: str, presets: Mapping[str, Preset], **overrides: Any) -> Preset:
-    """The preset (a dataclass) of ``scale``, with every override that is not None applied.
-
-    Options that refine a preset default to None on the command line, so that a value the
-    user gives wins and everything else comes from the scale.
-    """
-    if scale not in presets:
-        raise HarnessError(f"--scale {scale!r} is not one of: {', '.join(presets)}")
-    given = {name: value for name, value in overrides.items() if value is not None}
-    return dataclasses.replace(presets[scale], **given)  # type: ignore[type-var]
-
 
 # ---- the options every experiment shares ----------------------------------------------------
-def default_out(name: str) -> Path:
-    return RESULTS / name
-
-
 def reproduce_options(name: str, controller: bool = True) -> Callable[[Callable], Callable]:
     """--scale, --controller, --seeds, --seed, the trial length, --out and the executor's
     options (those of the sweep commands). ``controller=False`` leaves out --controller for a
@@ -183,7 +153,7 @@ def check_loadable(controller: str, option: str = "--controller") -> None:
 
 def reproduce_common(
     name: str, kw: dict[str, Any], seeds: int, controllers: list[str] | None = None
-) -> Common:
+) -> SweepOptions:
     """Pop and check the options of :func:`reproduce_options`; the controllers are built last
     (the slow check), after every cheap one."""
     seed_list = check_seeds(seeds, kw.pop("first_seed"), "--seed")
@@ -202,7 +172,7 @@ def reproduce_common(
     controllers = with_decision_interval(controllers, kw.pop("decision_interval"))
     for controller in controllers:
         check_loadable(controller, "--controller" if len(controllers) == 1 else "--controllers")
-    return Common(
+    return SweepOptions(
         controller=",".join(controllers), seeds=seed_list, out=out, **durations, **executor
     )
 
@@ -280,7 +250,7 @@ def _scan_command(figure: str) -> Callable:
             magnitude=_magnitude(kw.pop("magnitude")),
             samples=preset.samples,
         )
-        scan.run_figure(reproduce_common(figure, kw, preset.seeds), settings)
+        report(scan.run_figure(reproduce_common(figure, kw, preset.seeds), settings))
 
     command.__doc__ = (
         f"CoP samples and bounds per frequency, versus {what} (the paper's Fig. {figure[3:]}).\n\n"
@@ -328,7 +298,7 @@ def fig8(**kw: Any) -> None:
     fxs = ranges.frequencies(preset.fx, "--fx")
     fys = ranges.frequencies(preset.fy, "--fy")
     magnitude = _magnitude(kw.pop("magnitude"))
-    maps.run_fig8(reproduce_common("fig8", kw, preset.seeds), fxs, fys, magnitude)
+    report(maps.run_fig8(reproduce_common("fig8", kw, preset.seeds), fxs, fys, magnitude))
 
 
 @reproduce.command(short_help="Largest m_y and m_x with 100 % success per (f_x, f_y) cell.")
@@ -362,7 +332,7 @@ def fig9(**kw: Any) -> None:
     fys = ranges.frequencies(preset.fy, "--fy")
     other, tol, top = search_magnitudes(kw.pop("other_deg"), preset.tol_deg, kw.pop("max_deg"))
     search = maps.SearchSettings(other_deg=other, tol_deg=tol, max_deg=top)
-    maps.run_fig9(reproduce_common("fig9", kw, preset.seeds), fxs, fys, search)
+    report(maps.run_fig9(reproduce_common("fig9", kw, preset.seeds), fxs, fys, search))
 
 
 # ---- table1 ---------------------------------------------------------------------------------
@@ -410,7 +380,7 @@ def table1(**kw: Any) -> None:
     frequency = _one_frequency(kw.pop("frequency"), "--frequency")
     magnitude = _magnitude(kw.pop("magnitude"))
     common = reproduce_common("table1", kw, preset.seeds, controllers)
-    t1.run_table(common, controllers, frequency, magnitude)
+    report(t1.run_table(common, controllers, frequency, magnitude))
 
 
 COMMANDS = (fig6, fig7, fig8, fig9, table1)

@@ -2,17 +2,15 @@
 
 Every option is checked before anything starts or is written; a bad one ends with one line
 and exit status 2 (:func:`harness.cli.main`). A sweep writes into a new folder (``--out``) or
-continues one (``--resume``); see :mod:`harness.sweeps.store`.
+continues one (``--resume``); see :mod:`harness.sweeps.store`. The sweeps themselves are
+:mod:`harness.sweeps.orchestrate`: this module parses the options into its
+:class:`~harness.sweeps.orchestrate.SweepOptions`, calls it and reports.
 """
 
 from __future__ import annotations
 
-import contextlib
-import math
-import signal
 import sys
-from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -20,37 +18,11 @@ import click
 
 from harness.common.errors import HarnessError
 from harness.common.outputs import OutPath
-from harness.sweeps import ranges
+from harness.sweeps import orchestrate, ranges
+from harness.sweeps.orchestrate import SweepOptions, SweepResult
 
 PAPER_GRID = "0:0.27:0.01"
 PAPER_SCAN = "0.0333,0.05,0.0667,0.0833,0.1,0.125,0.1667,0.2,0.25"
-
-
-@dataclass
-class Common:
-    """The options every sweep command has, checked."""
-
-    controller: str
-    seeds: list[int]
-    duration: float | None
-    max_duration: float
-    out: Path | None
-    resume: Path | None
-    executor: str
-    workers: int | None
-    scheduler: str | None
-    connect_timeout: float
-    log_trials: str
-    quiet: bool
-
-    def config(self) -> dict[str, Any]:
-        """The part of the configuration that decides the results (checked on resume)."""
-        return {
-            "controller": self.controller,
-            "seeds": self.seeds,
-            "duration_s": self.duration,
-            "max_duration_s": self.max_duration,
-        }
 
 
 def positive_float(text: str | None, option: str, unit: str = "s") -> float | None:
@@ -175,7 +147,7 @@ def check_seeds(count: int, first: int, first_option: str = "--first-seed") -> l
 
 
 def duration_fields(kw: dict[str, Any]) -> dict[str, Any]:
-    """Pop and check the options of :func:`duration_option_list`: Common's fields."""
+    """Pop and check the options of :func:`duration_option_list`: SweepOptions' fields."""
     max_duration = positive_float(kw.pop("max_duration"), "--max-duration")
     assert max_duration is not None
     return {
@@ -185,7 +157,7 @@ def duration_fields(kw: dict[str, Any]) -> dict[str, Any]:
 
 
 def executor_fields(kw: dict[str, Any]) -> dict[str, Any]:
-    """Pop and check the options of :func:`executor_option_list`: Common's fields."""
+    """Pop and check the options of :func:`executor_option_list`: SweepOptions' fields."""
     workers = kw.pop("workers")
     if workers is not None and workers < 1:
         raise HarnessError(f"--workers {workers} must be >= 1")
@@ -221,132 +193,36 @@ def controller_with_options(controller: str, decision_interval: str | None) -> s
     return with_parameters(controller, decision_interval=value)
 
 
-def _common(kw: dict[str, Any]) -> Common:
+def sweep_options(kw: dict[str, Any]) -> SweepOptions:
+    """Pop and check the options of :func:`common_options`, in the order of --help."""
     seeds = check_seeds(kw.pop("seeds"), kw.pop("first_seed"))
     executor = executor_fields(kw)
     controller = controller_with_options(kw.pop("controller"), kw.pop("decision_interval"))
     check_controller(controller)
     durations = duration_fields(kw)
-    return Common(controller=controller, seeds=seeds, out=kw.pop("out"), **durations, **executor)
-
-
-@contextlib.contextmanager
-def _sigterm_as_interrupt() -> Iterator[None]:
-    """SIGTERM ends a sweep like Ctrl-C: the folder is left valid and marked interrupted."""
-
-    def handler(signum: int, frame: object) -> None:
-        raise KeyboardInterrupt
-
-    try:
-        previous = signal.signal(signal.SIGTERM, handler)
-    except ValueError:  # not the main thread
-        yield
-        return
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-
-
-def run_sweep(
-    command: str,
-    common: Common,
-    config: dict[str, Any],
-    drive: Callable[[Any], Any],
-    finish: Callable[[Any, Any], list[Path]],
-    cop_samples: int = 0,
-) -> None:
-    """Open the folder and the executor, run ``drive(runner)``, write tables and plots.
-
-    ``finish(store, result)`` writes cells.csv and the plots and returns the files written.
-    """
-    from harness.common.outputs import check_writable
-    from harness.sweeps.executors import make_executor
-    from harness.sweeps.progress import Progress
-    from harness.sweeps.runner import Runner
-    from harness.sweeps.store import SweepStore, argv_text, check_resumable, check_target
-    from harness.sweeps.worker import WorkOptions
-
-    config = {**common.config(), **config}
-    root, resuming = check_target(common.out, common.resume)
-    check_writable(root, "--resume" if resuming else "--out")
-    if resuming:
-        check_resumable(root, command, config)
-    work = WorkOptions(log_trials=common.log_trials, cop_samples=cop_samples)
-    executor = make_executor(
-        common.executor, common.workers, work, common.scheduler, common.connect_timeout
+    return SweepOptions(
+        controller=controller, seeds=seeds, out=kw.pop("out"), **durations, **executor
     )
-    aborted = True
-    try:
-        executor.start()  # an unreachable scheduler fails here, before the folder is touched
-        if resuming:
-            store = SweepStore.resume(root, command, config)
-        else:
-            store = SweepStore.create(root, command, config, common.seeds, argv_text())
-        with store, _sigterm_as_interrupt():
-            progress = Progress(quiet=common.quiet, description=command)
-            runner = Runner(store, executor, progress)
-            store.start_run(
-                {"executor": executor.name, "workers": executor.workers, "argv": argv_text()}
-            )
-            try:
-                result = drive(runner)
-                progress.close()
-                executor.close()
-                aborted = False
-                store.finalize_tables()
-                written = finish(store, result)
-            except KeyboardInterrupt:
-                progress.close()
-                store.end_run("interrupted", runner.summary())
-                raise
-            except BaseException as exc:
-                progress.close()
-                store.end_run("failed", {**runner.summary(), "error": repr(exc)})
-                raise
-            store.end_run("complete", runner.summary())
-    finally:
-        if aborted:
-            executor.close(abort=True)
-    s = runner.summary()
-    trials = len(store.known)
-    files = ", ".join(p.name for p in written)
-    errors = [row for row in store.known.values() if row.get("status", "ok") != "ok"]
-    errored = f"; {len(errors)} of them ended with an error" if errors else ""
+
+
+def report(result: SweepResult) -> None:
+    """One line about the finished sweep; exit status 1 if every trial ended with an error."""
+    files = ", ".join(p.name for p in result.written)
+    errored = f"; {len(result.errors)} of them ended with an error" if result.errors else ""
     click.echo(
-        f"{root}: {command} of {common.controller}: {trials} trials "
-        f"({s['trials_run']} run now, {s['trials_reused']} from the folder{errored}); "
+        f"{result.root}: {result.command} of {result.controller}: {result.trials} trials "
+        f"({result.trials_run} run now, {result.trials_reused} from the folder{errored}); "
         f"wrote {files}"
     )
-    if trials and len(errors) == trials:
+    if result.all_failed:
         # A map made only of errors says nothing about the controller: not a success.
-        first = " ".join(str(errors[0].get("message", "")).split())
+        first = " ".join(str(result.errors[0].get("message", "")).split())
         click.echo(
-            f"harness: error: all {trials} trials ended with an error (status and message in "
-            f"trials.csv); the first: {first}",
+            f"harness: error: all {result.trials} trials ended with an error (status and "
+            f"message in trials.csv); the first: {first}",
             err=True,
         )
         sys.exit(1)
-
-
-def seeds_label(common: Common) -> str:
-    n = len(common.seeds)
-    return f"{n} seed" if n == 1 else f"{n} seeds"
-
-
-def grid_for(common: Common, fxs: list[float], fys: list[float], mx: float, my: float) -> Any:
-    from harness.sweeps.bandwidth import Grid
-
-    return Grid(
-        tuple(fxs),
-        tuple(fys),
-        mx,
-        my,
-        tuple(common.seeds),
-        common.controller,
-        common.duration,
-        common.max_duration,
-    )
 
 
 @click.command(short_help="Success rate per (f_x, f_y) cell: the bandwidth map (Fig 8).")
@@ -377,49 +253,14 @@ def bandwidth(**kw: Any) -> None:
     coarse = kw.pop("coarse_step")
     if coarse < 1:
         raise HarnessError(f"--coarse-step {coarse} must be >= 1")
-    common = _common(kw)
-    grid = grid_for(common, fxs, fys, mx, my)
-    config = {"fx_hz": fxs, "fy_hz": fys, "mx_deg": mx, "my_deg": my, "adaptive": adaptive}
-    if adaptive:
-        config["coarse_step"] = coarse
-
-    def drive(runner: Any) -> Any:
-        if adaptive:
-            from harness.sweeps.adaptive import AdaptiveMap
-
-            return AdaptiveMap(grid, coarse).run(runner)
-        from harness.sweeps.bandwidth import run_full
-
-        return run_full(runner, grid)
-
-    def finish(store: Any, cells: Any) -> list[Path]:
-        from harness.common.io import write_csv_atomic
-        from harness.reports.plots import bandwidth_map
-
-        written = [write_csv_atomic(cells, store.root / "cells.csv")]
-        title = (
-            f"{common.controller}: success rate, $m_x$ = {mx:g}°, $m_y$ = {my:g}°, "
-            f"{seeds_label(common)}" + (" (adaptive)" if adaptive else "")
-        )
-        written.append(bandwidth_map(cells, store.root / "bandwidth.png", title))
-        return [store.root / "trials.csv", *written, store.root / "manifest.json"]
-
-    run_sweep("bandwidth", common, config, drive, finish)
+    options = sweep_options(kw)
+    report(orchestrate.bandwidth(options, fxs, fys, mx, my, adaptive=adaptive, coarse_step=coarse))
 
 
 def search_magnitudes(other_text: str, tol_text: str, top_text: str) -> tuple[float, float, float]:
     """--other-deg, --tol-deg and --max-deg of a magnitude search, checked (deg)."""
-    from harness.trials.scenario import MAX_MAGNITUDE_DEG
-
-    other = ranges.magnitude(other_text, "--other-deg")
-    tol = positive_float(tol_text, "--tol-deg", "deg")
-    top = ranges.magnitude(top_text, "--max-deg")
-    if top <= 0:
-        raise HarnessError(f"--max-deg {top:g} must be > 0 (at most {MAX_MAGNITUDE_DEG:g})")
-    assert tol is not None
-    if tol >= top:
-        raise HarnessError(f"--tol-deg {tol:g} must be smaller than --max-deg {top:g}")
-    return other, tol, top
+    names = ("--other-deg", "--tol-deg", "--max-deg")
+    return orchestrate.search_magnitudes(other_text, tol_text, top_text, names)
 
 
 @click.command(short_help="Largest magnitude with 100 % success per cell (paper Fig 9).")
@@ -448,37 +289,7 @@ def magnitude(**kw: Any) -> None:
     fxs = ranges.frequencies(kw.pop("fx"), "--fx")
     fys = ranges.frequencies(kw.pop("fy"), "--fy")
     other, tol, top = search_magnitudes(kw.pop("other_deg"), kw.pop("tol_deg"), kw.pop("max_deg"))
-    common = _common(kw)
-    from harness.sweeps.magnitude import MagnitudeConfig, run_search
-
-    search = MagnitudeConfig(axis=axis, other_deg=other, tol_deg=tol, max_deg=top)
-    grid = grid_for(common, fxs, fys, math.nan, math.nan)
-    config = {
-        "axis": axis,
-        "fx_hz": fxs,
-        "fy_hz": fys,
-        "other_deg": other,
-        "tol_deg": tol,
-        "max_deg": top,
-    }
-
-    def finish(store: Any, cells: Any) -> list[Path]:
-        from harness.common.io import write_csv_atomic
-        from harness.reports.plots import magnitude_maps
-
-        written = [write_csv_atomic(cells, store.root / "cells.csv")]
-        other_name = "m_x" if axis == "pitch" else "m_y"
-        title = (
-            f"{common.controller}: largest {axis} magnitude with 100 % success "
-            f"(${other_name}$ = {other:g}°, {seeds_label(common)})"
-        )
-        written += magnitude_maps(
-            cells, store.root / f"magnitude_{axis}.png", store.root / f"magnitude_{axis}_3d.png",
-            title,
-        )  # fmt: skip
-        return [store.root / "trials.csv", *written, store.root / "manifest.json"]
-
-    run_sweep("magnitude", common, config, lambda r: run_search(r, grid, search), finish)
+    report(orchestrate.magnitude(sweep_options(kw), axis, fxs, fys, other, tol, top))
 
 
 @click.command("frequency-scan", short_help="CoP samples and bounds per frequency (Figs 6-7).")
@@ -500,8 +311,6 @@ def frequency_scan(**kw: Any) -> None:
     scans every pair. Writes trials.csv, cop_samples.csv, cells.csv (bounds per axis),
     manifest.json and cop_scatter.png.
     """
-    from harness.sweeps.frequency import pairs, run_scan
-
     fxs = ranges.frequencies(kw.pop("fx"), "--fx")
     fy_text = kw.pop("fy")
     same = fy_text.strip().lower() == "same"
@@ -511,38 +320,8 @@ def frequency_scan(**kw: Any) -> None:
     n_samples = kw.pop("samples")
     if n_samples < 1:
         raise HarnessError(f"--samples {n_samples} must be >= 1")
-    common = _common(kw)
-    cells = pairs(fxs, fys)
-    grid = grid_for(common, fxs, fys or fxs, mx, my)
-    config = {
-        "fx_hz": fxs,
-        "fy_hz": "same" if same else fys,
-        "mx_deg": mx,
-        "my_deg": my,
-        "samples": n_samples,
-    }
-
-    def finish(store: Any, table: Any) -> list[Path]:
-        from harness.common.io import write_csv_atomic
-        from harness.reports.plots import cop_scatter
-
-        written = [write_csv_atomic(table, store.root / "cells.csv")]
-        title = (
-            f"{common.controller}: CoP per frequency, $m_x$ = {mx:g}°, $m_y$ = {my:g}°, "
-            f"{seeds_label(common)}"
-        )
-        written.append(cop_scatter(store.samples(), table, store.root / "cop_scatter.png", title))
-        return [store.root / "trials.csv", store.root / "cop_samples.csv", *written,
-                store.root / "manifest.json"]  # fmt: skip
-
-    run_sweep(
-        "frequency-scan",
-        common,
-        config,
-        lambda r: run_scan(r, grid, cells),
-        finish,
-        cop_samples=n_samples,
-    )
+    options = sweep_options(kw)
+    report(orchestrate.frequency_scan(options, fxs, fys, mx, my, samples=n_samples))
 
 
 COMMANDS = (bandwidth, magnitude, frequency_scan)

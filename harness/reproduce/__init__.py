@@ -8,5 +8,6 @@ One module per job:
   ``harness magnitude``);
 * :mod:`.table1`: Table 1, success rate and CoP error per controller, time-matched too;
 * :mod:`.plots`: the figures the sweep plots do not draw;
-* :mod:`.cli`: the click group ``reproduce``, its commands and the ``--scale`` helper.
+* :mod:`.scales`: the ``--scale quick|paper`` presets and where results go by default;
+* the click group ``reproduce`` and its commands are :mod:`harness.cli.reproduce`.
 """

@@ -30,10 +30,10 @@ import click
 import pandas as pd
 
 from controller.dqn_train import CURVE_COLUMNS
-from harness.cli.reproduce import default_out, resolve_scale, scale_option
 from harness.common.errors import HarnessError
 from harness.common.io import write_csv_atomic, write_json_atomic
 from harness.common.outputs import OutPath
+from harness.reproduce.scales import default_out, resolve_scale, scale_option
 from harness.sweeps.executors import local_cpus, pin_process
 
 # A training curve's columns (controller.dqn_train) that HGP only has too, after the run's keys.

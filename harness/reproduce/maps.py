@@ -15,9 +15,9 @@ from typing import Any
 
 import pandas as pd
 
-from harness.cli.sweep import Common, grid_for, run_sweep, seeds_label
 from harness.reproduce import paper
 from harness.sweeps.magnitude import AXES, MagnitudeConfig, run_search
+from harness.sweeps.orchestrate import SweepOptions, SweepResult, grid_for, run_sweep
 
 # Magnitudes of both axes (Fig. 8) and of the axis held fixed (Fig. 9): the training one.
 MAGNITUDE_DEG = paper.TRAINING_MAGNITUDE_DEG.value
@@ -63,7 +63,9 @@ class SearchSettings:
         return MagnitudeConfig(axis, self.other_deg, self.tol_deg, self.max_deg)
 
 
-def run_fig8(common: Common, fxs: list[float], fys: list[float], magnitude: float) -> None:
+def run_fig8(
+    common: SweepOptions, fxs: list[float], fys: list[float], magnitude: float
+) -> SweepResult:
     """The bandwidth map into ``common.out``: fig8.csv, trials.csv, fig8.png."""
     from harness.common.io import write_csv_atomic
     from harness.reports.plots import bandwidth_map
@@ -77,14 +79,14 @@ def run_fig8(common: Common, fxs: list[float], fys: list[float], magnitude: floa
         written = [write_csv_atomic(cells, root / "fig8.csv")]
         title = (
             f"Fig. 8, {common.controller}: success rate, $m_x$ = $m_y$ = {magnitude:g}°, "
-            f"{seeds_label(common)}\npaper (HGP + DQN(λ)): 100 % up to "
+            f"{common.seeds_label()}\npaper (HGP + DQN(λ)): 100 % up to "
             f"$f_y$ = {paper.BANDWIDTH_FY_MAX_HZ.value:g} Hz, "
             f"$f_x$ = {paper.BANDWIDTH_FX_MAX_HZ.value:g} Hz"
         )
         written.append(bandwidth_map(cells, root / "fig8.png", title))
         return [root / "trials.csv", *written, root / "manifest.json"]
 
-    run_sweep("reproduce fig8", common, config, lambda r: run_full(r, grid), finish)
+    return run_sweep("reproduce fig8", common, config, lambda r: run_full(r, grid), finish)
 
 
 # The paper's panels: a, b pitch (3-D, 2-D); c, d roll.
@@ -92,7 +94,9 @@ PANELS = {"pitch": ("fig9b.png", "fig9a.png"), "roll": ("fig9d.png", "fig9c.png"
 PAPER_MAX = {"pitch": paper.MAX_PITCH_DEG, "roll": paper.MAX_ROLL_DEG}
 
 
-def run_fig9(common: Common, fxs: list[float], fys: list[float], search: SearchSettings) -> None:
+def run_fig9(
+    common: SweepOptions, fxs: list[float], fys: list[float], search: SearchSettings
+) -> SweepResult:
     """Both magnitude searches into ``common.out``: fig9.csv, trials.csv, fig9a-d.png."""
     from harness.common.io import write_csv_atomic
     from harness.reports.plots import magnitude_maps
@@ -118,7 +122,7 @@ def run_fig9(common: Common, fxs: list[float], fys: list[float], search: SearchS
             other = "m_x" if axis == "pitch" else "m_y"
             title = (
                 f"Fig. 9, {common.controller}: largest {axis} magnitude with 100 % success\n"
-                f"${other}$ = {search.other_deg:g}°, {seeds_label(common)}, to "
+                f"${other}$ = {search.other_deg:g}°, {common.seeds_label()}, to "
                 f"{search.tol_deg:g}°; paper: {PAPER_MAX[axis].value:g}° at low frequencies"
             )
             path_2d, path_3d = (root / name for name in PANELS[axis])
@@ -126,4 +130,4 @@ def run_fig9(common: Common, fxs: list[float], fys: list[float], search: SearchS
             written += magnitude_maps(rows, path_2d, path_3d, title)
         return [root / "trials.csv", *written, root / "manifest.json"]
 
-    run_sweep("reproduce fig9", common, config, drive, finish)
+    return run_sweep("reproduce fig9", common, config, drive, finish)

@@ -14,9 +14,9 @@ from typing import Any
 
 import pandas as pd
 
-from harness.cli.sweep import Common, grid_for, run_sweep, seeds_label
 from harness.reproduce import paper
 from harness.sweeps.frequency import SAMPLES_PER_TRIAL, pairs, run_scan
+from harness.sweeps.orchestrate import SweepOptions, SweepResult, grid_for, run_sweep
 
 # The paper names 0.0333 Hz (training), 0.0588 Hz (Fig. 6: falls above it) and 0.25 Hz (the
 # top) of its 6 frequencies; 0.0833 Hz is its other training frequency (Fig. 4c); 0.125 and
@@ -69,7 +69,7 @@ class ScanSettings:
         }
 
 
-def run_figure(common: Common, settings: ScanSettings) -> None:
+def run_figure(common: SweepOptions, settings: ScanSettings) -> SweepResult:
     """Run the scan into ``common.out`` and write ``<figure>.csv`` and the two PNGs."""
     from harness.common.io import write_csv_atomic
     from harness.reproduce.plots import scan_figure, scan_title
@@ -82,13 +82,13 @@ def run_figure(common: Common, settings: ScanSettings) -> None:
     def finish(store: Any, table: pd.DataFrame) -> list[Path]:
         root = store.root
         written = [write_csv_atomic(table, root / f"{s.figure}.csv")]
-        title = scan_title(s.figure, common.controller, s.magnitude, s.fy, seeds_label(common))
+        title = scan_title(s.figure, common.controller, s.magnitude, s.fy, common.seeds_label())
         fall_mark = paper.FIG6_FALL_ABOVE_HZ.value if s.figure == "fig6" else None
         png = root / f"{s.figure}.png"
         written.append(scan_figure(store.samples(), table, png, title, s.fy, fall_mark))
         return [root / "trials.csv", root / "cop_samples.csv", *written, root / "manifest.json"]
 
-    run_sweep(
+    return run_sweep(
         f"reproduce {s.figure}",
         common,
         s.config(),

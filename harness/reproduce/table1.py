@@ -32,10 +32,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from harness.cli.sweep import Common, run_sweep, seeds_label
 from harness.reproduce import paper
 from harness.sweeps.cells import aggregate
 from harness.sweeps.frequency import SAMPLES_PER_TRIAL
+from harness.sweeps.orchestrate import SweepOptions, SweepResult, run_sweep
 from harness.sweeps.specs import TrialSpec
 from harness.trials.trial import CONTROL_STEP
 
@@ -288,7 +288,9 @@ def columns_table() -> pd.DataFrame:
     return pd.DataFrame([{"column": k, "unit": u, "meaning": m} for k, (u, m) in COLUMNS.items()])
 
 
-def run_table(common: Common, controllers: list[str], frequency: float, magnitude: float) -> None:
+def run_table(
+    common: SweepOptions, controllers: list[str], frequency: float, magnitude: float
+) -> SweepResult:
     """Run every controller's trials into ``common.out`` and write the tables and the PNG."""
     from harness.common.io import write_csv_atomic
     from harness.reproduce.plots import table1_figure
@@ -319,9 +321,11 @@ def run_table(common: Common, controllers: list[str], frequency: float, magnitud
         ]
         title = (
             f"Table 1: $f_x$ = $f_y$ = {frequency:g} Hz, $m_x$ = $m_y$ = ±{magnitude:g}°, "
-            f"{seeds_label(common)} per controller"
+            f"{common.seeds_label()} per controller"
         )
         written.append(table1_figure(summary, root / "table1.png", title))
         return [root / "trials.csv", root / "cop_samples.csv", *written, root / "manifest.json"]
 
-    run_sweep("reproduce table1", common, config, drive, finish, cop_samples=SAMPLES_PER_TRIAL)
+    return run_sweep(
+        "reproduce table1", common, config, drive, finish, cop_samples=SAMPLES_PER_TRIAL
+    )

@@ -1,0 +1,49 @@
+"""The sizes of an experiment: ``--scale quick|paper`` and where its results go by default.
+
+Every experiment of ``harness reproduce`` has presets (a dataclass per scale: grids, seeds,
+episodes); :func:`resolve_scale` picks one and applies what the user gave.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any, TypeVar
+
+import click
+
+from harness.common.errors import HarnessError
+
+SCALES = ("quick", "paper")
+RESULTS = Path("results/reproduce")
+
+Preset = TypeVar("Preset")
+
+
+def scale_option(f: Callable) -> Callable:
+    """``--scale quick|paper`` (default quick); turn it into sizes with :func:`resolve_scale`."""
+    return click.option(
+        "--scale",
+        type=click.Choice(SCALES),
+        default="quick",
+        show_default=True,
+        help="quick: coarse and small (minutes on 2 cores); paper: the paper's sizes.",
+    )(f)
+
+
+def resolve_scale(scale: str, presets: Mapping[str, Preset], **overrides: Any) -> Preset:
+    """The preset (a dataclass) of ``scale``, with every override that is not None applied.
+
+    Options that refine a preset default to None on the command line, so that a value the
+    user gives wins and everything else comes from the scale.
+    """
+    if scale not in presets:
+        raise HarnessError(f"--scale {scale!r} is not one of: {', '.join(presets)}")
+    given = {name: value for name, value in overrides.items() if value is not None}
+    return dataclasses.replace(presets[scale], **given)  # type: ignore[type-var]
+
+
+def default_out(name: str) -> Path:
+    """The folder an experiment writes into unless told otherwise."""
+    return RESULTS / name
