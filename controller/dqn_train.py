@@ -39,7 +39,7 @@ import torch
 
 from controller.discrete import DECISION_INTERVAL
 from controller.dqn_lambda import DQNConfig, DQNLambda
-from harness.common.errors import HarnessError
+from harness.common.errors import HarnessError, ParameterError
 from harness.common.io import file_sha256, write_csv_atomic, write_json_atomic
 
 log = logging.getLogger(__name__)
@@ -109,28 +109,72 @@ def get_profile(name: str) -> TrainProfile:
 
 
 def make_profile(
-    name: str,
+    name: str | TrainProfile,
     lam: float | None = None,
     use_hgp: bool = True,
     episodes: int | None = None,
     max_steps: int | None = None,
     decision_interval: float | None = None,
 ) -> TrainProfile:
-    """A named profile with the command line's overrides (checked)."""
-    profile = get_profile(name)
+    """A named profile with overrides (checked): λ, HGP or not, episodes, decision budget."""
+    profile = name if isinstance(name, TrainProfile) else get_profile(name)
     if decision_interval is not None:
         if not (math.isfinite(decision_interval) and decision_interval > 0.0):
-            raise HarnessError(f"--decision-interval {decision_interval!r} must be > 0")
+            raise ParameterError(
+                "{decision_interval} {value!r} must be > 0",
+                "decision_interval",
+                value=decision_interval,
+            )
         profile = replace(profile, decision_interval=float(decision_interval))
     dqn = replace(profile.dqn, use_hgp=use_hgp, lam=profile.dqn.lam if lam is None else lam)
-    for option, value in (("--episodes", episodes), ("--max-steps", max_steps)):
+    for name, value in (("episodes", episodes), ("max_steps", max_steps)):
         if value is not None and value < 1:
-            raise HarnessError(f"{option} {value!r} must be >= 1")
+            raise ParameterError("{" + name + "} {value!r} must be >= 1", name, value=value)
     if episodes is not None:
         profile = replace(profile, episodes=episodes)
     if max_steps is not None:
         profile = replace(profile, max_steps=max_steps)
     return replace(profile, dqn=dqn)
+
+
+@dataclass(frozen=True)
+class DQNTraining:
+    """One DQN(λ) training run (``harness train dqn``): what :func:`train` takes.
+
+    ``profile`` is a name of :data:`PROFILES` or a :class:`TrainProfile`; ``lam``,
+    ``use_hgp``, ``episodes``, ``max_steps`` and ``decision_interval`` override it where not
+    None. ``table`` is the HGP table (default: as the ``hgp`` controller finds it); ``resume``
+    continues the run in ``out`` from its checkpoint.
+    """
+
+    profile: str | TrainProfile = "quick"
+    seed: int = 0
+    out: Path | str = Path("results/train/dqn")
+    lam: float | None = None
+    use_hgp: bool | None = None
+    episodes: int | None = None
+    max_steps: int | None = None
+    decision_interval: float | None = None
+    table: Path | str | None = None
+    resume: bool = False
+
+    def resolved(self) -> TrainProfile:
+        """The profile with the overrides put in (checked)."""
+        base = self.profile if isinstance(self.profile, TrainProfile) else get_profile(self.profile)
+        return make_profile(
+            base,
+            lam=self.lam,
+            use_hgp=base.dqn.use_hgp if self.use_hgp is None else self.use_hgp,
+            episodes=self.episodes,
+            max_steps=self.max_steps,
+            decision_interval=self.decision_interval,
+        )
+
+
+def train(run: DQNTraining, progress: Callable[[int, int], None] | None = None) -> TrainResult:
+    """Run (or continue, with ``run.resume``) the training run ``run``; see :func:`train_dqn`."""
+    table = None if run.table is None else Path(run.table)
+    return train_dqn(run.resolved(), run.seed, run.out, run.resume, table, progress)
 
 
 def episode_seed(seed: int, episode: int) -> int:
@@ -220,16 +264,21 @@ def train_dqn(
 ) -> TrainResult:
     """Run (or continue) a training run; every artifact is written into ``out``."""
     if seed < 0:
-        raise HarnessError(f"--seed {seed!r} must be >= 0")
+        raise ParameterError("{seed} {value!r} must be >= 0", "seed", value=seed)
     out = Path(out)
     if out.exists() and not out.is_dir():
-        raise HarnessError(f"--out {str(out)!r} exists and is not a folder")
+        raise ParameterError("{out} {path!r} exists and is not a folder", "out", path=str(out))
     checkpoint = out / "checkpoint.pt"
     if resume and not checkpoint.is_file():
-        raise HarnessError(f"--resume: no checkpoint.pt in {str(out)!r} to continue from")
+        raise ParameterError(
+            "{resume}: no checkpoint.pt in {path!r} to continue from", "resume", path=str(out)
+        )
     if not resume and checkpoint.exists():
-        raise HarnessError(
-            f"--out {str(out)!r} already holds a training run; use --resume or a new folder"
+        raise ParameterError(
+            "{out} {path!r} already holds a training run; use {resume} or a new folder",
+            "out",
+            "resume",
+            path=str(out),
         )
     hgp_table, table_sha = load_table_for(profile, table)
     settings = {"profile": asdict(profile), "seed": seed, "table_sha256": table_sha}
@@ -267,9 +316,12 @@ def _train(
         if _learning_settings(json.loads(state["settings"])) != _learning_settings(
             json.loads(json.dumps(settings))
         ):
-            raise HarnessError(
-                f"--resume: the checkpoint in {str(out)!r} was made with other settings "
-                "(profile, seed, λ, --no-hgp or table); use the same ones or a new folder"
+            raise ParameterError(
+                "{resume}: the checkpoint in {path!r} was made with other settings "
+                "(profile, seed, λ, {use_hgp} or table); use the same ones or a new folder",
+                "resume",
+                "use_hgp",
+                path=str(out),
             )
         agent.load_state_dict(state["agent"])
         rows = json.loads(state["curve"])
@@ -385,10 +437,12 @@ def _load_checkpoint(path: Path) -> dict[str, Any]:
 __all__ = [
     "CURVE_COLUMNS",
     "PROFILES",
+    "DQNTraining",
     "TrainProfile",
     "TrainResult",
     "get_profile",
     "make_profile",
     "save_weights",
+    "train",
     "train_dqn",
 ]

@@ -32,7 +32,7 @@ import numpy as np
 import pandas as pd
 
 from controller.dqn_train import CURVE_COLUMNS
-from harness.common.errors import HarnessError
+from harness.common.errors import HarnessError, ParameterError
 from harness.common.io import file_sha256, write_csv_atomic, write_json_atomic
 
 ALGORITHMS = ("sac", "ppo", "dqn")
@@ -134,19 +134,26 @@ def train_sb3(
 ) -> SB3Result:
     """Train one agent; every artifact is written into ``out`` (refused if it holds one)."""
     if algo not in ALGORITHMS:
-        raise HarnessError(f"--algo {algo!r} is not known; allowed: {', '.join(ALGORITHMS)}")
+        raise ParameterError(
+            "{algo} {value!r} is not known; allowed: {allowed}",
+            "algo",
+            value=algo,
+            allowed=", ".join(ALGORITHMS),
+        )
     if seed < 0:
-        raise HarnessError(f"--seed {seed!r} must be >= 0")
+        raise ParameterError("{seed} {value!r} must be >= 0", "seed", value=seed)
     if envs < 1:
-        raise HarnessError(f"--envs {envs!r} must be >= 1")
+        raise ParameterError("{envs} {value!r} must be >= 1", "envs", value=envs)
     if timesteps is not None and timesteps < 1:
-        raise HarnessError(f"--timesteps {timesteps!r} must be >= 1")
+        raise ParameterError("{timesteps} {value!r} must be >= 1", "timesteps", value=timesteps)
     total = profile.timesteps if timesteps is None else int(timesteps)
     out = Path(out)
     if out.exists() and not out.is_dir():
-        raise HarnessError(f"--out {str(out)!r} exists and is not a folder")
+        raise ParameterError("{out} {path!r} exists and is not a folder", "out", path=str(out))
     if (out / "model.zip").exists() or (out / "checkpoints").exists():
-        raise HarnessError(f"--out {str(out)!r} already holds a training run; use a new folder")
+        raise ParameterError(
+            "{out} {path!r} already holds a training run; use a new folder", "out", path=str(out)
+        )
     import torch
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
@@ -225,6 +232,38 @@ def train_sb3(
     return SB3Result(out, curve, model_path, manifest)
 
 
+@dataclass(frozen=True)
+class SB3Training:
+    """One Stable-Baselines3 training run (``harness train sb3``): what :func:`train` takes.
+
+    ``algo`` is ``sac``, ``ppo`` or ``dqn``; ``profile`` a name of :data:`PROFILES` or an
+    :class:`SB3Profile`; ``timesteps`` overrides its budget of decisions where not None;
+    ``envs`` environments run in as many processes; ``out`` defaults to
+    ``results/train/sb3-ALGO``.
+    """
+
+    algo: str
+    profile: str | SB3Profile = "quick"
+    seed: int = 0
+    out: Path | str | None = None
+    envs: int = 1
+    timesteps: int | None = None
+
+    def resolved(self) -> SB3Profile:
+        """The profile (checked)."""
+        return self.profile if isinstance(self.profile, SB3Profile) else get_profile(self.profile)
+
+    def folder(self) -> Path:
+        """Where the run writes."""
+        return Path(f"results/train/sb3-{self.algo}") if self.out is None else Path(self.out)
+
+
+def train(run: SB3Training, progress: Callable[[int, int], None] | None = None) -> SB3Result:
+    """Train the agent of ``run``; see :func:`train_sb3`."""
+    return train_sb3(run.algo, run.resolved(), run.seed, run.folder(), run.envs, run.timesteps,
+                     progress)  # fmt: skip
+
+
 def save_model(model: Any, out: Path | str, env: Any) -> Path:
     """Save an SB3 model trained on a :class:`~harness.trials.envs.PlatformBalanceEnv` (``env``, or
     a wrapper of it) as ``out/model.zip`` with the ``env.json`` the ``sb3:`` controller reads;
@@ -275,8 +314,10 @@ __all__ = [
     "ALGORITHMS",
     "PROFILES",
     "SB3Profile",
+    "SB3Training",
     "get_profile",
     "read_env_file",
     "save_model",
+    "train",
     "train_sb3",
 ]

@@ -33,7 +33,7 @@ from gp.cost import CostSettings
 from gp.exact import FitSettings
 from gp.hgp import HGPResult, HGPSettings, build_table
 from gp.table import ReductionRule
-from harness.common.errors import HarnessError
+from harness.common.errors import HarnessError, ParameterError
 from harness.common.io import file_sha256, write_json_atomic
 
 log = logging.getLogger(__name__)
@@ -99,6 +99,29 @@ class TrainResult:
     hgp: HGPResult
 
 
+@dataclass(frozen=True)
+class HGPTraining:
+    """One run of the HGP pipeline (``harness train hgp``): what :func:`train` takes.
+
+    ``profile`` is a name of :data:`PROFILES`; ``decision_interval`` overrides the
+    data-collection policy's seconds between two decisions where not None.
+    """
+
+    profile: str = "quick"
+    seed: int = 0
+    out: Path | str = Path("results/train/hgp")
+    decision_interval: float | None = None
+
+    def resolved(self) -> Profile:
+        """The profile (checked)."""
+        return get_profile(self.profile)
+
+
+def train(run: HGPTraining) -> TrainResult:
+    """Collect the data, fit the HGP and write the table of ``run``; see :func:`train_hgp`."""
+    return train_hgp(run.profile, run.seed, run.out, decision_interval=run.decision_interval)
+
+
 def fit_from_data(
     data: Transitions, profile: Profile, seed: int, target: tuple[float, float]
 ) -> HGPResult:
@@ -134,7 +157,7 @@ def train_hgp(
         raise HarnessError(f"seed = {seed!r} must be >= 0")
     out = Path(out)
     if out.exists() and not out.is_dir():
-        raise HarnessError(f"--out {str(out)!r} exists and is not a folder")
+        raise ParameterError("{out} {path!r} exists and is not a folder", "out", path=str(out))
     out.mkdir(parents=True, exist_ok=True)
     wall = time.perf_counter()
 
@@ -180,4 +203,13 @@ def train_hgp(
     return TrainResult(table_path, data_path, manifest_path, manifest, result)
 
 
-__all__ = ["PROFILES", "Profile", "TrainResult", "fit_from_data", "get_profile", "train_hgp"]
+__all__ = [
+    "PROFILES",
+    "HGPTraining",
+    "Profile",
+    "TrainResult",
+    "fit_from_data",
+    "get_profile",
+    "train",
+    "train_hgp",
+]

@@ -33,12 +33,15 @@ from harness.common.outputs import OutPath
 def hgp(profile: str, seed: int, decision_interval: float | None, out: Path) -> None:
     """Collect random-action data on the plant, fit the two-layer HGP, write the reduced
     action table that the `hgp` controller loads."""
-    from gp.train import get_profile, train_hgp
+    from gp.train import HGPTraining, train
+    from harness.cli.names import option_names
     from harness.common.outputs import check_writable
 
-    get_profile(profile)  # an unknown profile fails before any simulation starts
-    check_writable(out, "--out")  # before the data collection, not after it
-    result = train_hgp(profile, seed, out, decision_interval=decision_interval)
+    run = HGPTraining(profile, seed, out, decision_interval)
+    with option_names(out="--out"):
+        run.resolved()  # an unknown profile fails before any simulation starts
+        check_writable(out, "--out")  # before the data collection, not after it
+        result = train(run)
     m = result.manifest
     click.echo(
         f"{result.table_path}: {m['grid_states']} states, "

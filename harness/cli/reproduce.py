@@ -3,8 +3,9 @@
 ``fig6``, ``fig7`` (CoP samples and bounds per frequency), ``fig8`` (bandwidth map), ``fig9``
 (largest magnitudes) and ``table1`` run on the sweep machinery of
 :mod:`harness.sweeps.orchestrate` (folder, manifest, resume, executors) with the paper's
-settings; ``--scale quick|paper`` picks the sizes. Every option is checked, and every controller built once, before anything
-is written or run; a bad one ends with one line and exit status 2 (:func:`harness.cli.main`).
+settings; ``--scale quick|paper`` picks the sizes. Every option is checked, and every
+controller built once, before anything is written or run; a bad one ends with one line and
+exit status 2 (:func:`harness.cli.main`).
 
 Adding an experiment from another module, e.g. ``fig4b`` in ``harness/reproduce/learning.py``:
 decorate its click command with :func:`reproduce_options` (or only

@@ -6,7 +6,26 @@ from pathlib import Path
 
 import click
 
+from harness.cli.names import option_names
 from harness.common.outputs import OutPath
+
+# The library's parameters and the options that set them (for the messages).
+DQN_OPTIONS = {
+    "seed": "--seed",
+    "out": "--out",
+    "resume": "--resume",
+    "use_hgp": "--no-hgp",
+    "episodes": "--episodes",
+    "max_steps": "--max-steps",
+    "decision_interval": "--decision-interval",
+}
+SB3_OPTIONS = {
+    "algo": "--algo",
+    "seed": "--seed",
+    "out": "--out",
+    "envs": "--envs",
+    "timesteps": "--timesteps",
+}
 
 
 @click.command("dqn")
@@ -71,31 +90,28 @@ def dqn(
 
     from tqdm import tqdm
 
-    from controller.dqn_train import make_profile, train_dqn
-
-    settings = make_profile(
-        profile,
-        lam=lam,
-        use_hgp=not no_hgp,
-        episodes=episodes,
-        max_steps=max_steps,
-        decision_interval=decision_interval,
-    )
-    # Episodes are the unit the user sets; the bar shows them on a terminal only.
-    bar = tqdm(total=settings.episodes, unit="episode", file=sys.stderr,
-               disable=not sys.stderr.isatty(), dynamic_ncols=True)  # fmt: skip
-
-    def progress(done: int, total: int) -> None:
-        bar.n = done
-        bar.refresh()
-
+    from controller.dqn_train import DQNTraining, train
     from harness.common.outputs import check_writable
 
-    check_writable(out, "--out")  # before hours of training, not after
-    try:
-        result = train_dqn(settings, seed, out, resume=resume, table=table, progress=progress)
-    finally:
-        bar.close()
+    run = DQNTraining(
+        profile=profile, seed=seed, out=out, lam=lam, use_hgp=not no_hgp, episodes=episodes,
+        max_steps=max_steps, decision_interval=decision_interval, table=table, resume=resume,
+    )  # fmt: skip
+    with option_names(**DQN_OPTIONS):
+        settings = run.resolved()
+        # Episodes are the unit the user sets; the bar shows them on a terminal only.
+        bar = tqdm(total=settings.episodes, unit="episode", file=sys.stderr,
+                   disable=not sys.stderr.isatty(), dynamic_ncols=True)  # fmt: skip
+
+        def progress(done: int, total: int) -> None:
+            bar.n = done
+            bar.refresh()
+
+        check_writable(out, "--out")  # before hours of training, not after
+        try:
+            result = train(run, progress)
+        finally:
+            bar.close()
     m = result.manifest
     click.echo(
         f"{result.weights_path}: {m['episodes_run']} episodes, {m['steps']} steps, "
@@ -141,26 +157,25 @@ def sb3(
 
     from tqdm import tqdm
 
-    from controller.sb3_train import get_profile, train_sb3
-
-    settings = get_profile(profile)
-    out = Path(f"results/train/sb3-{algo}") if out is None else out
-    total = settings.timesteps if timesteps is None else timesteps
-    bar = tqdm(total=max(total, 0), unit="decision", file=sys.stderr,
-               disable=not sys.stderr.isatty(), dynamic_ncols=True)  # fmt: skip
-
-    def progress(done: int, total: int) -> None:
-        bar.n = done
-        bar.refresh()
-
+    from controller.sb3_train import SB3Training, train
     from harness.common.outputs import check_writable
 
-    check_writable(out, "--out")  # before the training, not after
-    try:
-        result = train_sb3(algo, settings, seed, out, envs=envs, timesteps=timesteps,
-                           progress=progress)  # fmt: skip
-    finally:
-        bar.close()
+    run = SB3Training(algo, profile, seed, out, envs, timesteps)
+    with option_names(**SB3_OPTIONS):
+        settings = run.resolved()
+        total = settings.timesteps if timesteps is None else timesteps
+        bar = tqdm(total=max(total, 0), unit="decision", file=sys.stderr,
+                   disable=not sys.stderr.isatty(), dynamic_ncols=True)  # fmt: skip
+
+        def progress(done: int, total: int) -> None:
+            bar.n = done
+            bar.refresh()
+
+        check_writable(run.folder(), "--out")  # before the training, not after
+        try:
+            result = train(run, progress)
+        finally:
+            bar.close()
     m = result.manifest
     click.echo(
         f"{result.model_path}: {m['timesteps']} decisions, {m['episodes_run']} episodes, "
