@@ -58,7 +58,10 @@ def run_trial(
     from harness.trials.trial import with_parameters
 
     if scenario is None:
-        scenario = Scenario(**platform)
+        try:
+            scenario = Scenario(**platform)
+        except TypeError as exc:  # a field Scenario does not have
+            raise HarnessError(f"Scenario: {exc}") from None
     elif platform:
         raise HarnessError(f"give scenario or its fields ({', '.join(sorted(platform))}), not both")
     if decision_interval is not None:
