@@ -100,6 +100,7 @@ def run_system(system: str | Path, out: str | Path, force: bool = False) -> Syst
     """
     import pandas as pd
 
+    from controller.registry import load_class
     from harness.common.outputs import check_new_file
     from harness.cosim.system import run_system as run
 
@@ -114,7 +115,7 @@ def run_system(system: str | Path, out: str | Path, force: bool = False) -> Syst
         raise ParameterError("{out} {path!r} exists; give {force}=True to replace it",
                              "out", "force", path=str(out))  # fmt: skip
     check_new_file(out, "out", True)
-    result, written = run(system, out)
+    result, written = run(system, out, resolve=load_class)  # registered controller names
     return SystemResult(
         ok=bool(result.ok),
         status=result.status.name.lower(),
