@@ -80,7 +80,7 @@ def measure(name: str, fn: Callable[[], Any], rows: list[dict[str, Any]]) -> Any
     tracemalloc.stop()
     row = {
         "stage": name,
-        "wall_s": round(wall, 3),
+        "wall_time_s": round(wall, 3),
         "cpu_s": round(cpu, 3),
         "python_peak_mib": round(py_peak / 2**20, 2),
         "rss_stage_peak_mib": round((rss.peak - rss.start) / 2**20, 1),
@@ -88,7 +88,7 @@ def measure(name: str, fn: Callable[[], Any], rows: list[dict[str, Any]]) -> Any
     }
     rows.append(row)
     print(
-        f"{name:<16} wall {row['wall_s']:7.2f} s  cpu {row['cpu_s']:7.2f} s  "
+        f"{name:<16} wall {row['wall_time_s']:7.2f} s  cpu {row['cpu_s']:7.2f} s  "
         f"python peak {row['python_peak_mib']:7.2f} MiB  stage RSS peak "
         f"+{row['rss_stage_peak_mib']:7.1f} MiB  (process peak {row['rss_peak_mib']:.0f} MiB)",
         flush=True,
@@ -160,7 +160,7 @@ def main(argv: list[str] | None = None) -> int:
         return reduce_actions(c.numpy(), ReductionRule())
 
     measure("cost_and_table", table, rows)
-    layer2_total = sum(r["wall_s"] for r in rows if r["stage"].startswith("layer2"))
+    layer2_total = sum(r["wall_time_s"] for r in rows if r["stage"].startswith("layer2"))
     frame = pd.DataFrame(rows)
     for key, value in {
         "threads": args.threads,

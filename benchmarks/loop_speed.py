@@ -72,7 +72,7 @@ def plant_alone(duration: float) -> dict[str, float]:
     from harness.robot.plant import PlantComponent
     from harness.robot.profiles import SinusoidProfile
 
-    profile = SinusoidProfile.from_degrees(mx_deg=5.0, fx=0.0333, my_deg=5.0, fy=0.0333)
+    profile = SinusoidProfile.from_degrees(fx=0.0333, fy=0.0333, mx_deg=5.0, my_deg=5.0)
     plant = start_component(
         PlantComponent(), values=dict(zip(INPUTS, profile.at(0.0), strict=True))
     )

@@ -11,7 +11,7 @@ as in the paper, and the next one starts.
 Outputs in ``--out``:
 
 * ``curve.csv``: one row per episode: ``episode, return, steps, end_time_s, success,
-  cop_err_true_mean_m, cop_err_filtered_mean_m, epsilon, loss, wall_s``;
+  cop_err_true_mean_m, cop_err_filtered_mean_m, epsilon, loss, wall_time_s``;
 * ``curve.png``: return and mean CoP error per episode;
 * ``checkpoint.pt``: everything to continue exactly (network, optimiser, replay memory,
   random generators), written every ``checkpoint_every`` episodes and at the end;
@@ -56,7 +56,7 @@ CURVE_COLUMNS = (
     "cop_err_filtered_mean_m",
     "epsilon",
     "loss",
-    "wall_s",
+    "wall_time_s",
 )
 
 
@@ -325,8 +325,11 @@ def _train(
             )
         agent.load_state_dict(state["agent"])
         rows = json.loads(state["curve"])
+        for row in rows:  # checkpoints of version 0.1.0 named the column wall_s
+            if "wall_s" in row:
+                row["wall_time_s"] = row.pop("wall_s")
         start_episode = len(rows)
-        wall_before = float(state["wall_s"])
+        wall_before = float(state.get("wall_time_s", state.get("wall_s", 0.0)))
     # The trial loop as the environment every learner steps; one decision per env step.
     env = PlatformBalanceEnv(
         fx=profile.fx, fy=profile.fy, mx=profile.mx, my=profile.my,
@@ -340,7 +343,7 @@ def _train(
                          episode)  # fmt: skip
                 break
             row = {"episode": episode, **run_episode(env, agent, episode_seed(seed, episode))}
-            row["wall_s"] = round(wall_before + time.perf_counter() - wall, 3)
+            row["wall_time_s"] = round(wall_before + time.perf_counter() - wall, 3)
             rows.append(row)
             if progress is not None:
                 progress(episode + 1, profile.episodes)
@@ -357,7 +360,7 @@ def _train(
     command = _command(profile, seed)
     provenance = {"command": command, **settings, "episodes_run": len(rows)}
     weights = save_weights(out / "weights.pt", agent, provenance, table_sha)
-    total_wall = float(rows[-1]["wall_s"]) if rows else 0.0
+    total_wall = float(rows[-1]["wall_time_s"]) if rows else 0.0
     manifest = {
         "command": command,
         **settings,
@@ -367,7 +370,7 @@ def _train(
         "refreshes": agent.refreshes,
         "memory": len(agent.memory),
         "successes": int(sum(bool(r["success"]) for r in rows)),
-        "wall_s": round(total_wall, 2),
+        "wall_time_s": round(total_wall, 2),
         "steps_per_s": round(agent.steps / total_wall, 1) if total_wall > 0 else math.nan,
         "files": {"weights.pt": file_sha256(weights), "curve.csv": file_sha256(out / "curve.csv")},
         "versions": {
@@ -417,7 +420,7 @@ def _save_checkpoint(
         "settings": json.dumps(settings, sort_keys=True),
         "agent": agent.state_dict(),
         "curve": json.dumps(rows),
-        "wall_s": float(rows[-1]["wall_s"]) if rows else 0.0,
+        "wall_time_s": float(rows[-1]["wall_time_s"]) if rows else 0.0,
     }
     _torch_save_atomic(payload, path)
 

@@ -107,7 +107,7 @@ def _callback(rows: list[dict[str, Any]], progress: Callable[[int, int], None] |
                 loss = values.get("train/critic_loss", values.get("train/loss", math.nan))
                 rows.append({"episode": len(rows), **stats, "epsilon": math.nan,
                              "loss": float(loss),
-                             "wall_s": round(time.perf_counter() - wall0, 3)})  # fmt: skip
+                             "wall_time_s": round(time.perf_counter() - wall0, 3)})  # fmt: skip
             if progress is not None:
                 progress(min(self.num_timesteps, total), total)
             return True
@@ -218,7 +218,7 @@ def train_sb3(
         "timesteps": int(model.num_timesteps),
         "episodes_run": len(rows),
         "successes": int(sum(bool(r["success"]) for r in rows)),
-        "wall_s": round(wall, 2),
+        "wall_time_s": round(wall, 2),
         "steps_per_s": round(model.num_timesteps / wall, 1) if wall > 0 else math.nan,
         "files": {name: file_sha256(out / name) for name in ("model.zip", ENV_FILE, "curve.csv")},
         "versions": {

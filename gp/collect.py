@@ -127,7 +127,7 @@ class Transitions:
     cop: np.ndarray  # (n, 2) filtered CoP at k
     episode: np.ndarray  # (n,) episode number
     manifest: dict[str, Any]
-    wall_s: float = 0.0  # collection time; kept out of the manifest so that it is reproducible
+    wall_time_s: float = 0.0  # collection time; kept out of the manifest so that it is reproducible
 
     def __len__(self) -> int:
         return int(self.states.shape[0])
@@ -292,7 +292,7 @@ def collect(
         "tuples_per_action_max": int(counts.max()),
         "episodes": episodes,
     }
-    return Transitions(manifest=manifest, wall_s=time.perf_counter() - wall, **data)
+    return Transitions(manifest=manifest, wall_time_s=time.perf_counter() - wall, **data)
 
 
 __all__ = [

@@ -168,7 +168,7 @@ def train_hgp(
     data = collect(profile.collect, seed, progress)
     data_path = data.save(out / DATA_NAME)
     log.info("%d tuples from %d episodes in %.1f s", len(data), profile.collect.episodes,
-             data.wall_s)  # fmt: skip
+             data.wall_time_s)  # fmt: skip
     target = tuple(data.manifest["desired_cop_m"])
     result = fit_from_data(data, profile, seed, (float(target[0]), float(target[1])))
     table_path = result.table.save(out / TABLE_NAME)
@@ -184,7 +184,7 @@ def train_hgp(
         "grid_states": result.table.n_states,
         "reduced_set_size_mean": float(np.mean(result.table.sizes)),
         "timings_s": {
-            "collect_s": round(data.wall_s, 2),
+            "collect_s": round(data.wall_time_s, 2),
             **{k: round(v, 2) for k, v in result.timings_s.items()},
             "total_s": round(time.perf_counter() - wall, 2),
         },

@@ -18,10 +18,11 @@ import click
 
 from harness.common.errors import HarnessError
 from harness.common.outputs import OutPath
+from harness.reproduce import paper
 from harness.sweeps import orchestrate, ranges
 from harness.sweeps.orchestrate import SweepOptions, SweepResult
 
-PAPER_GRID = "0:0.27:0.01"
+PAPER_GRID = paper.FREQUENCY_GRID
 PAPER_SCAN = "0.0333,0.05,0.0667,0.0833,0.1,0.125,0.1667,0.2,0.25"
 
 

@@ -115,7 +115,7 @@ def dqn(
     m = result.manifest
     click.echo(
         f"{result.weights_path}: {m['episodes_run']} episodes, {m['steps']} steps, "
-        f"{m['successes']} without a fall, in {m['wall_s']:.0f} s ({m['steps_per_s']:.0f} "
+        f"{m['successes']} without a fall, in {m['wall_time_s']:.0f} s ({m['steps_per_s']:.0f} "
         "steps/s)"
     )
     variable = "NAO_HARNESS_HGP_DQN_WEIGHTS" if not no_hgp else "NAO_HARNESS_DQN_WEIGHTS"
@@ -179,7 +179,7 @@ def sb3(
     m = result.manifest
     click.echo(
         f"{result.model_path}: {m['timesteps']} decisions, {m['episodes_run']} episodes, "
-        f"{m['successes']} without a fall, in {m['wall_s']:.0f} s ({m['steps_per_s']:.0f} "
+        f"{m['successes']} without a fall, in {m['wall_time_s']:.0f} s ({m['steps_per_s']:.0f} "
         "decisions/s)"
     )
     click.echo(f"use it: harness evaluate --controller sb3:{result.model_path}")

@@ -42,7 +42,7 @@ COLUMNS = (
     "lam",
     "use_hgp",
     "seed",
-    *(c for c in CURVE_COLUMNS if c not in ("epsilon", "loss", "wall_s")),
+    *(c for c in CURVE_COLUMNS if c not in ("epsilon", "loss", "wall_time_s")),
 )
 HYBRID, DQN_ALONE, HGP_ONLY = "HGP + DQN(λ)", "DQN(λ) alone", "HGP only"
 

@@ -21,8 +21,7 @@ from harness.sweeps.orchestrate import SweepOptions, SweepResult, grid_for, run_
 
 # Magnitudes of both axes (Fig. 8) and of the axis held fixed (Fig. 9): the training one.
 MAGNITUDE_DEG = paper.TRAINING_MAGNITUDE_DEG.value
-# The paper's grid: 0 to 0.27 Hz in steps of 0.01 Hz (28 x 28 cells).
-PAPER_GRID = "0:0.27:0.01"
+PAPER_GRID = paper.FREQUENCY_GRID
 
 
 @dataclass(frozen=True)

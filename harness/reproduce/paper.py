@@ -91,3 +91,7 @@ ISO_SUCCESS_RATES = PaperValue(
 # The paper's stable region [X ± 0.01, Y ± 0.005] m (Sec. 4.1); its X is our lateral y.
 STABLE_REGION_LATERAL_M = PaperValue(0.010, "m", "Sec. 4.1: stable region [0.065 ± 0.01, ...]")
 STABLE_REGION_FORE_AFT_M = PaperValue(0.005, "m", "Sec. 4.1: stable region [..., 0.116 ± 0.005]")
+
+# The frequency grid of the maps (Figs. 8-9) and of `harness bandwidth` / `magnitude` by
+# default: 0 to 0.27 Hz in steps of 0.01 Hz on both axes (28 x 28 cells), as start:stop:step.
+FREQUENCY_GRID = "0:0.27:0.01"

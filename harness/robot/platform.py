@@ -1,10 +1,10 @@
 """The platform component (``fmu_specs/platform.xml``): roll and pitch angle and rate.
 
 Default profile: the sinusoid of the study, set through the parameter ports ``fx``, ``fy``
-(Hz), ``mx``, ``my``, ``phase_x``, ``phase_y`` (rad), or through the constructor::
+(Hz), ``mx_rad``, ``my_rad``, ``phase_x``, ``phase_y`` (rad), or through the constructor::
 
-    PlatformComponent(mx_deg=5, fx=0.0333, my_deg=5, fy=0.0333)   # degrees, named so
-    PlatformComponent(mx=0.0873, fx=0.0333)                       # radians (port names)
+    PlatformComponent(fx=0.0333, fy=0.0333, mx_deg=5, my_deg=5)   # degrees, named so
+    PlatformComponent(fx=0.0333, mx_rad=0.0873)                   # radians (port names)
     PlatformComponent.ramp(pitch_rate_deg_s=0.25, pitch_max_deg=20)
     PlatformComponent.from_csv("profile.csv")                     # time_s, roll_deg, pitch_deg
 
@@ -35,14 +35,14 @@ from harness.robot.profiles import (
 SINUSOID_PARAMETERS: tuple[PortInfo, ...] = (
     Port("fx", "parameter", unit="Hz", description="roll frequency"),
     Port("fy", "parameter", unit="Hz", description="pitch frequency"),
-    Port("mx", "parameter", unit="rad", description="roll magnitude"),
-    Port("my", "parameter", unit="rad", description="pitch magnitude"),
+    Port("mx_rad", "parameter", unit="rad", description="roll magnitude"),
+    Port("my_rad", "parameter", unit="rad", description="pitch magnitude"),
     Port("phase_x", "parameter", unit="rad", description="roll phase"),
     Port("phase_y", "parameter", unit="rad", description="pitch phase"),
 )
 _DEGREE_KWARGS = {
-    "mx_deg": "mx",
-    "my_deg": "my",
+    "mx_deg": "mx_rad",
+    "my_deg": "my_rad",
     "phase_x_deg": "phase_x",
     "phase_y_deg": "phase_y",
 }
@@ -60,8 +60,8 @@ class PlatformComponent(Component):
         self, name: str = "platform", profile: Profile | None = None, **sinusoid: float
     ) -> None:
         """``profile``: a ramp or table profile; without it the sinusoid of the parameter
-        ports, whose start values the keywords set (``fx``, ``fy`` in Hz; ``mx``, ``my``,
-        ``phase_x``, ``phase_y`` in rad, or ``mx_deg``, ... in degrees)."""
+        ports, whose start values the keywords set (``fx``, ``fy`` in Hz; ``mx_rad``,
+        ``my_rad``, ``phase_x``, ``phase_y`` in rad, or ``mx_deg``, ... in degrees)."""
         super().__init__(name)
         if profile is not None and sinusoid:
             raise HarnessError(
@@ -125,10 +125,10 @@ class PlatformComponent(Component):
     def _sinusoid(self) -> SinusoidProfile:
         g = self.get_value
         return SinusoidProfile(
-            mx=g("mx"),
             fx=g("fx"),
-            my=g("my"),
             fy=g("fy"),
+            mx_rad=g("mx_rad"),
+            my_rad=g("my_rad"),
             phase_x=g("phase_x"),
             phase_y=g("phase_y"),
         )
@@ -167,8 +167,8 @@ def _check_keyword(key: str, value: float) -> float:
     """Validate a constructor keyword in the unit it was given in (so that the message names
     exactly the value the caller wrote)."""
     names = {
-        "mx": "roll magnitude",
-        "my": "pitch magnitude",
+        "mx_rad": "roll magnitude",
+        "my_rad": "pitch magnitude",
         "mx_deg": "roll magnitude",
         "my_deg": "pitch magnitude",
         "fx": "roll frequency",

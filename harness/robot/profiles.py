@@ -72,18 +72,18 @@ def check_frequency(name: str, value: float) -> float:
 
 @dataclass(frozen=True)
 class SinusoidProfile(Profile):
-    """roll = mx sin(2π fx t + phase_x), pitch = my sin(2π fy t + phase_y); m in rad, f in Hz."""
+    """roll = mx_rad sin(2π fx t + phase_x), pitch = my_rad sin(2π fy t + phase_y); f in Hz."""
 
-    mx: float = 0.0
     fx: float = 0.0
-    my: float = 0.0
     fy: float = 0.0
-    phase_x: float = 0.0
-    phase_y: float = 0.0
+    mx_rad: float = 0.0
+    my_rad: float = 0.0
+    phase_x: float = 0.0  # rad
+    phase_y: float = 0.0  # rad
 
     def __post_init__(self) -> None:
-        check_angle("roll magnitude mx", self.mx)
-        check_angle("pitch magnitude my", self.my)
+        check_angle("roll magnitude mx_rad", self.mx_rad)
+        check_angle("pitch magnitude my_rad", self.my_rad)
         check_frequency("roll frequency fx", self.fx)
         check_frequency("pitch frequency fy", self.fy)
         _finite("roll phase phase_x", self.phase_x, "rad")
@@ -92,20 +92,20 @@ class SinusoidProfile(Profile):
     @classmethod
     def from_degrees(
         cls,
-        mx_deg: float = 0.0,
         fx: float = 0.0,
-        my_deg: float = 0.0,
         fy: float = 0.0,
+        mx_deg: float = 0.0,
+        my_deg: float = 0.0,
         phase_x_deg: float = 0.0,
         phase_y_deg: float = 0.0,
     ) -> SinusoidProfile:
         check_angle("roll magnitude mx_deg", mx_deg, "deg")
         check_angle("pitch magnitude my_deg", my_deg, "deg")
         return cls(
-            mx=math.radians(mx_deg),
             fx=fx,
-            my=math.radians(my_deg),
             fy=fy,
+            mx_rad=math.radians(mx_deg),
+            my_rad=math.radians(my_deg),
             phase_x=math.radians(_finite("roll phase phase_x_deg", phase_x_deg, "deg")),
             phase_y=math.radians(_finite("pitch phase phase_y_deg", phase_y_deg, "deg")),
         )
@@ -116,10 +116,10 @@ class SinusoidProfile(Profile):
         ax = wx * t + self.phase_x
         ay = wy * t + self.phase_y
         return (
-            self.mx * math.sin(ax),
-            self.my * math.sin(ay),
-            self.mx * wx * math.cos(ax),
-            self.my * wy * math.cos(ay),
+            self.mx_rad * math.sin(ax),
+            self.my_rad * math.sin(ay),
+            self.mx_rad * wx * math.cos(ax),
+            self.my_rad * wy * math.cos(ay),
         )
 
 

@@ -96,5 +96,5 @@ class Runner:
             "trials_reused": self.reused,
             "retried_after_worker_death": self.executor.retried,
             "logs_written": self.logs,
-            "wall_s": round(time.perf_counter() - self.started, 3),
+            "wall_time_s": round(time.perf_counter() - self.started, 3),
         }

@@ -21,35 +21,12 @@ import numpy as np
 import pandas as pd
 
 from harness.sweeps.specs import TrialSpec
+from harness.trials.schema import SUMMARY_COLUMNS
 
 LOG_POLICIES = ("none", "failed", "all")
 
-# The columns of trials.csv, in order. Every column but wall_time_s is a function of the spec
-# alone, so the same seeds give the same rows under every executor.
-TRIAL_COLUMNS: tuple[str, ...] = (
-    "trial_id",
-    "scenario",
-    "fx_hz",
-    "fy_hz",
-    "mx_deg",
-    "my_deg",
-    "duration_s",
-    "controller",
-    "seed",
-    "status",
-    "message",
-    "success",
-    "fall_time_s",
-    "fall_cause",
-    "end_time_s",
-    "cop_err_true_mean_m",
-    "cop_err_true_p95_m",
-    "cop_err_true_max_m",
-    "cop_err_filtered_mean_m",
-    "cop_err_filtered_p95_m",
-    "cop_err_filtered_max_m",
-    "wall_time_s",
-)
+# The columns of trials.csv, in order: the trial's id and its summary row.
+TRIAL_COLUMNS: tuple[str, ...] = ("trial_id", *(c for c in SUMMARY_COLUMNS if c != "profile"))
 
 SAMPLE_COLUMNS: tuple[str, ...] = (
     "trial_id",

@@ -25,7 +25,7 @@ def test_training_through_the_environment_gives_the_stored_run(tmp_path: Path) -
     dqn = replace(p.dqn, learning_starts=16, batch_size=16, refresh_every=20)
     result = train_dqn(replace(p, episode_length_s=2.0, checkpoint_every=2, dqn=dqn), seed=3,
                        out=tmp_path / "run")  # fmt: skip
-    curve = pd.read_csv(tmp_path / "run" / "curve.csv").drop(columns=["wall_s"])
+    curve = pd.read_csv(tmp_path / "run" / "curve.csv").drop(columns=["wall_time_s"])
     pd.testing.assert_frame_equal(curve, pd.read_csv(DATA / "curve.csv"), check_exact=True)
     q = torch.load(result.weights_path, weights_only=True)["q"]
     digest = hashlib.sha256()

@@ -36,7 +36,7 @@ def straight(tmp_path_factory: pytest.TempPathFactory):
 
 
 def _curve_without_wall(path: Path) -> pd.DataFrame:
-    return pd.read_csv(path).drop(columns=["wall_s"])
+    return pd.read_csv(path).drop(columns=["wall_time_s"])
 
 
 def test_training_writes_curve_checkpoint_weights_and_manifest(straight):

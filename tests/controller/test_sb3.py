@@ -80,8 +80,8 @@ def test_same_seed_same_curve(tiny: Path, tmp_path: Path) -> None:
     result = run_harness("train", "sb3", "--algo", "ppo", "--timesteps", "64", "--seed", "3",
                          "--out", str(out))  # fmt: skip
     assert result.returncode == 0, result.stderr
-    a = pd.read_csv(tiny / "curve.csv").drop(columns=["wall_s"])
-    b = pd.read_csv(out / "curve.csv").drop(columns=["wall_s"])
+    a = pd.read_csv(tiny / "curve.csv").drop(columns=["wall_time_s"])
+    b = pd.read_csv(out / "curve.csv").drop(columns=["wall_time_s"])
     pd.testing.assert_frame_equal(a, b)
 
 

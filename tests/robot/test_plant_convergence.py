@@ -40,7 +40,7 @@ def _difference(profile: SinusoidProfile, duration: float) -> tuple[float, float
 
 @pytest.mark.slow
 def test_slow_trial_converges() -> None:
-    profile = SinusoidProfile.from_degrees(mx_deg=5.0, fx=0.0333, my_deg=5.0, fy=0.0333)
+    profile = SinusoidProfile.from_degrees(fx=0.0333, fy=0.0333, mx_deg=5.0, my_deg=5.0)
     rms, worst, excursion = _difference(profile, 20.0)
     print(
         f"0.0333 Hz, 5°: CoP RMS {rms * 1e3:.3f} mm, max {worst * 1e3:.3f} mm, "
@@ -51,7 +51,7 @@ def test_slow_trial_converges() -> None:
 
 @pytest.mark.slow
 def test_fast_trial_converges() -> None:
-    profile = SinusoidProfile.from_degrees(mx_deg=12.0, fx=0.27, my_deg=4.0, fy=0.27)
+    profile = SinusoidProfile.from_degrees(fx=0.27, fy=0.27, mx_deg=12.0, my_deg=4.0)
     rms, worst, excursion = _difference(profile, 8.0)
     print(
         f"0.27 Hz, 12°/4°: CoP RMS {rms * 1e3:.3f} mm, max {worst * 1e3:.3f} mm, "

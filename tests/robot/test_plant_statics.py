@@ -137,7 +137,7 @@ def test_normal_force_on_a_tilted_platform(fresh, roll_deg, pitch_deg) -> None:
 def test_platform_body_follows_its_profile(fine) -> None:
     plant = PlantComponent(fine=fine)
     plant.instantiate()
-    profile = SinusoidProfile.from_degrees(mx_deg=10.0, fx=0.27, my_deg=5.0, fy=0.0333)
+    profile = SinusoidProfile.from_degrees(fx=0.27, fy=0.0333, mx_deg=10.0, my_deg=5.0)
     run = drive(plant, profile, 4.0, record=("platform_body_roll", "platform_body_pitch"))
     assert run.status is Status.OK and run.fall_time is None
     expected = np.array([profile.at(t)[:2] for t in run.time])
@@ -205,7 +205,7 @@ def test_reset_returns_to_the_standing_state(fresh) -> None:
     outputs = fresh.names(Causality.OUTPUT)
     start(fresh, STILL)
     first = fresh.get([fresh.vr[n] for n in outputs])
-    drive(fresh, SinusoidProfile.from_degrees(mx_deg=4.0, fx=0.27), 1.0, started=True)
+    drive(fresh, SinusoidProfile.from_degrees(fx=0.27, mx_deg=4.0), 1.0, started=True)
     fresh.reset()
     start(fresh, STILL)
     again = fresh.get([fresh.vr[n] for n in outputs])
@@ -259,7 +259,7 @@ def test_a_changed_parameter_rebuilds_the_model() -> None:
 def test_communication_step_longer_than_the_solver_step() -> None:
     plant = PlantComponent()
     plant.instantiate()
-    profile = SinusoidProfile.from_degrees(mx_deg=5.0, fx=0.27)
+    profile = SinusoidProfile.from_degrees(fx=0.27, mx_deg=5.0)
     run = drive(plant, profile, 1.0, h=0.025, record=("platform_body_roll",))
     assert run.status is Status.OK
     assert plant.loop.step_size == pytest.approx(0.025 / 3)
@@ -271,7 +271,7 @@ def test_communication_step_longer_than_the_solver_step() -> None:
 def test_a_changed_communication_step_continues_the_run() -> None:
     plant = PlantComponent()
     plant.instantiate()
-    profile = SinusoidProfile.from_degrees(mx_deg=5.0, fx=0.27, my_deg=3.0, fy=0.27)
+    profile = SinusoidProfile.from_degrees(fx=0.27, fy=0.27, mx_deg=5.0, my_deg=3.0)
     first = drive(plant, profile, 0.5, h=0.01, record=("cop_x", "platform_body_roll"))
     second = drive(
         plant, profile, 0.5, h=0.004, record=("cop_x", "platform_body_roll"), started=True

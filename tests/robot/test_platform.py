@@ -50,7 +50,7 @@ def test_sinusoid_outputs_at_the_end_of_each_step() -> None:
 def test_sinusoid_parameters_as_ports_in_radians() -> None:
     p = PlatformComponent()
     p.instantiate()
-    p.set_value("mx", 0.2)
+    p.set_value("mx_rad", 0.2)
     p.set_value("fx", 0.1)
     p.setup_experiment(1.0)
     p.enter_initialization()
@@ -58,7 +58,7 @@ def test_sinusoid_parameters_as_ports_in_radians() -> None:
     assert p.get_value("roll") == pytest.approx(0.2 * math.sin(2 * math.pi * 0.1 * 1.0), abs=1e-15)
     assert p.get_value("pitch") == 0.0
     p.reset()
-    assert p.get_value("mx") == 0.0
+    assert p.get_value("mx_rad") == 0.0
 
 
 def test_ramp_rate_then_hold() -> None:
@@ -108,8 +108,8 @@ def test_csv_profile_interpolates_and_differentiates(tmp_path) -> None:
         ({"fx": float("inf")}, "fx = inf Hz is not a finite number"),
         ({"mx_deg": 61.0}, "mx_deg = 61 deg is out of range"),
         ({"my_deg": -75.0}, "my_deg = -75 deg is out of range"),
-        ({"mx": 1.2}, "mx = 1.2 rad (68.75°) is out of range"),
-        ({"my": float("nan")}, "my = nan rad is not a finite number"),
+        ({"mx_rad": 1.2}, "mx_rad = 1.2 rad (68.75°) is out of range"),
+        ({"my_rad": float("nan")}, "my_rad = nan rad is not a finite number"),
         ({"phase_x_deg": "a"}, "phase_x_deg = 'a' is not a number"),
         ({"gx": 1.0}, "platform parameter 'gx' is unknown"),
     ],
