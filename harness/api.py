@@ -17,13 +17,15 @@ the message is one line.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from harness.common.errors import HarnessError, ParameterError
-from harness.sweeps.orchestrate import SweepOptions, SweepResult
+from harness.sweeps.orchestrate import SweepOptions, SweepResult, frequency_scan
+from harness.sweeps.orchestrate import bandwidth as bandwidth_sweep
+from harness.sweeps.orchestrate import magnitude as magnitude_sweep
 from harness.trials.scenario import Scenario
 
 if TYPE_CHECKING:  # the trainers import torch: only when one runs
@@ -126,57 +128,6 @@ def run_system(system: str | Path, out: str | Path, force: bool = False) -> Syst
         csv=Path(written),
         timeseries=pd.read_csv(written),
     )
-
-
-# ---- sweeps ---------------------------------------------------------------------------------
-def bandwidth_sweep(
-    options: SweepOptions,
-    fx: str | Sequence[float],
-    fy: str | Sequence[float],
-    mx: float = 20.0,
-    my: float = 20.0,
-    adaptive: bool = False,
-    coarse_step: int = 4,
-) -> SweepResult:
-    """Success rate per (f_x, f_y) cell at magnitudes ``mx``, ``my`` (deg): the bandwidth map.
-
-    ``fx``, ``fy`` are frequencies (Hz): numbers, or text as ``start:stop:step`` or a comma
-    list. The result's ``table`` is cells.csv (one row per cell, ``success_rate``); the
-    folder (``options.out``) has trials.csv, cells.csv, manifest.json and bandwidth.png.
-    """
-    from harness.sweeps.orchestrate import bandwidth
-
-    return bandwidth(options, fx, fy, mx, my, adaptive=adaptive, coarse_step=coarse_step)
-
-
-def magnitude_sweep(
-    options: SweepOptions,
-    axis: str,
-    fx: str | Sequence[float],
-    fy: str | Sequence[float],
-    other_deg: float = 20.0,
-    tol_deg: float = 0.5,
-    max_deg: float = 60.0,
-) -> SweepResult:
-    """Per cell, the largest magnitude on ``axis`` (``pitch`` or ``roll``) with 100 % success,
-    by bisection to ``tol_deg`` below ``max_deg``, the other axis at ``other_deg``."""
-    from harness.sweeps.orchestrate import magnitude
-
-    return magnitude(options, axis, fx, fy, other_deg, tol_deg, max_deg)
-
-
-def frequency_scan(
-    options: SweepOptions,
-    fx: str | Sequence[float],
-    fy: str | Sequence[float] | None = (0.0,),
-    mx: float = 20.0,
-    my: float = 20.0,
-    samples: int = 100,
-) -> SweepResult:
-    """CoP samples and their bounds per frequency; ``fy`` None scans f_x = f_y."""
-    from harness.sweeps.orchestrate import frequency_scan as scan
-
-    return scan(options, fx, fy, mx, my, samples=samples)
 
 
 # ---- training -------------------------------------------------------------------------------
