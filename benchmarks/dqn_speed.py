@@ -89,13 +89,13 @@ def bench_updates(repeats: int) -> list[dict]:
 
 
 def bench_closed_loop(episodes: int) -> list[dict]:
-    from controller.dqn_train import make_profile, train_dqn
+    from controller.dqn_train import make_preset, train_dqn
 
     rows = []
     for use_hgp in (True, False):
-        profile = make_profile("quick", use_hgp=use_hgp, episodes=episodes)
+        preset = make_preset("quick", use_hgp=use_hgp, episodes=episodes)
         with tempfile.TemporaryDirectory() as tmp:
-            result = train_dqn(profile, seed=0, out=Path(tmp) / "run")
+            result = train_dqn(preset, seed=0, out=Path(tmp) / "run")
         m = result.manifest
         name = "hgp-dqn" if use_hgp else "dqn"
         setting = f"{name}: {episodes} episodes, {m['steps']} steps"

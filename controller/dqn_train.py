@@ -18,7 +18,7 @@ Outputs in ``--out``:
   ``--resume`` continues from it;
 * ``weights.pt``: the trained Q-network and its configuration, what the ``hgp-dqn`` and
   ``dqn`` controllers load (:mod:`controller.dqn`);
-* ``manifest.json``: command, profile, seed, counts, wall time, versions, SHA-256 of files.
+* ``manifest.json``: command, preset, seed, counts, wall time, versions, SHA-256 of files.
 """
 
 from __future__ import annotations
@@ -61,7 +61,7 @@ CURVE_COLUMNS = (
 
 
 @dataclass(frozen=True)
-class TrainProfile:
+class DQNPreset:
     """The training run: how many episodes of which scenario, and DQN(λ)'s settings."""
 
     name: str
@@ -77,10 +77,10 @@ class TrainProfile:
     dqn: DQNConfig = field(default_factory=DQNConfig)
 
 
-PROFILES: dict[str, TrainProfile] = {
+PRESETS: dict[str, DQNPreset] = {
     # Up to 1500 episodes of at most one platform period (30 s) and 150 000 decisions in all
     # (early episodes end at a fall within seconds).
-    "quick": TrainProfile(
+    "quick": DQNPreset(
         name="quick",
         episodes=1500,
         episode_length_s=30.0,
@@ -88,7 +88,7 @@ PROFILES: dict[str, TrainProfile] = {
         checkpoint_every=50,
     ),
     # The paper's Fig. 4: 322 episodes of up to 20 000 steps.
-    "paper": TrainProfile(
+    "paper": DQNPreset(
         name="paper",
         episodes=322,
         episode_length_s=200.0,
@@ -99,25 +99,25 @@ PROFILES: dict[str, TrainProfile] = {
 }
 
 
-def get_profile(name: str) -> TrainProfile:
+def get_preset(name: str) -> DQNPreset:
     try:
-        return PROFILES[name]
+        return PRESETS[name]
     except KeyError:
         raise HarnessError(
-            f"unknown DQN profile {name!r}; known profiles: {', '.join(PROFILES)}"
+            f"unknown DQN preset {name!r}; known presets: {', '.join(PRESETS)}"
         ) from None
 
 
-def make_profile(
-    name: str | TrainProfile,
+def make_preset(
+    name: str | DQNPreset,
     lam: float | None = None,
     use_hgp: bool = True,
     episodes: int | None = None,
     max_steps: int | None = None,
     decision_interval: float | None = None,
-) -> TrainProfile:
-    """A named profile with overrides (checked): λ, HGP or not, episodes, decision budget."""
-    profile = name if isinstance(name, TrainProfile) else get_profile(name)
+) -> DQNPreset:
+    """A named preset with overrides (checked): λ, HGP or not, episodes, decision budget."""
+    preset = name if isinstance(name, DQNPreset) else get_preset(name)
     if decision_interval is not None:
         if not (math.isfinite(decision_interval) and decision_interval > 0.0):
             raise ParameterError(
@@ -125,29 +125,29 @@ def make_profile(
                 "decision_interval",
                 value=decision_interval,
             )
-        profile = replace(profile, decision_interval=float(decision_interval))
-    dqn = replace(profile.dqn, use_hgp=use_hgp, lam=profile.dqn.lam if lam is None else lam)
+        preset = replace(preset, decision_interval=float(decision_interval))
+    dqn = replace(preset.dqn, use_hgp=use_hgp, lam=preset.dqn.lam if lam is None else lam)
     for name, value in (("episodes", episodes), ("max_steps", max_steps)):
         if value is not None and value < 1:
             raise ParameterError("{" + name + "} {value!r} must be >= 1", name, value=value)
     if episodes is not None:
-        profile = replace(profile, episodes=episodes)
+        preset = replace(preset, episodes=episodes)
     if max_steps is not None:
-        profile = replace(profile, max_steps=max_steps)
-    return replace(profile, dqn=dqn)
+        preset = replace(preset, max_steps=max_steps)
+    return replace(preset, dqn=dqn)
 
 
 @dataclass(frozen=True)
 class DQNTraining:
     """One DQN(λ) training run (``harness train dqn``): what :func:`train` takes.
 
-    ``profile`` is a name of :data:`PROFILES` or a :class:`TrainProfile`; ``lam``,
+    ``preset`` is a name of :data:`PRESETS` or a :class:`DQNPreset`; ``lam``,
     ``use_hgp``, ``episodes``, ``max_steps`` and ``decision_interval`` override it where not
     None. ``table`` is the HGP table (default: as the ``hgp`` controller finds it); ``resume``
     continues the run in ``out`` from its checkpoint.
     """
 
-    profile: str | TrainProfile = "quick"
+    preset: str | DQNPreset = "quick"
     seed: int = 0
     out: Path | str = Path("results/train/dqn")
     lam: float | None = None
@@ -158,10 +158,10 @@ class DQNTraining:
     table: Path | str | None = None
     resume: bool = False
 
-    def resolved(self) -> TrainProfile:
-        """The profile with the overrides put in (checked)."""
-        base = self.profile if isinstance(self.profile, TrainProfile) else get_profile(self.profile)
-        return make_profile(
+    def resolved(self) -> DQNPreset:
+        """The preset with the overrides put in (checked)."""
+        base = self.preset if isinstance(self.preset, DQNPreset) else get_preset(self.preset)
+        return make_preset(
             base,
             lam=self.lam,
             use_hgp=base.dqn.use_hgp if self.use_hgp is None else self.use_hgp,
@@ -244,9 +244,9 @@ class TrainResult:
     manifest: dict[str, Any]
 
 
-def load_table_for(profile: TrainProfile, table: Path | None) -> tuple[Any | None, str | None]:
+def load_table_for(preset: DQNPreset, table: Path | None) -> tuple[Any | None, str | None]:
     """The reduced action table (hgp-dqn) and its SHA-256; none for DQN(λ) alone."""
-    if not profile.dqn.use_hgp:
+    if not preset.dqn.use_hgp:
         return None, None
     from controller.hgp import load_table, table_path
 
@@ -255,7 +255,7 @@ def load_table_for(profile: TrainProfile, table: Path | None) -> tuple[Any | Non
 
 
 def train_dqn(
-    profile: TrainProfile,
+    preset: DQNPreset,
     seed: int,
     out: Path | str,
     resume: bool = False,
@@ -280,20 +280,20 @@ def train_dqn(
             "resume",
             path=str(out),
         )
-    hgp_table, table_sha = load_table_for(profile, table)
-    settings = {"profile": asdict(profile), "seed": seed, "table_sha256": table_sha}
+    hgp_table, table_sha = load_table_for(preset, table)
+    settings = {"preset": asdict(preset), "seed": seed, "table_sha256": table_sha}
     out.mkdir(parents=True, exist_ok=True)
 
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # a small network: one thread is fastest, and reproducible
     try:
-        return _train(profile, seed, out, resume, hgp_table, table_sha, settings, progress)
+        return _train(preset, seed, out, resume, hgp_table, table_sha, settings, progress)
     finally:
         torch.set_num_threads(threads)  # the caller's setting, e.g. for the GP fits
 
 
 def _train(
-    profile: TrainProfile,
+    preset: DQNPreset,
     seed: int,
     out: Path,
     resume: bool,
@@ -307,7 +307,7 @@ def _train(
 
     checkpoint = out / "checkpoint.pt"
     cop_d = desired_cop(CONTROL_STEP)
-    agent = DQNLambda(profile.dqn, cop_d, hgp_table, seed=seed)
+    agent = DQNLambda(preset.dqn, cop_d, hgp_table, seed=seed)
     rows: list[dict[str, Any]] = []
     start_episode = 0
     wall_before = 0.0
@@ -318,7 +318,7 @@ def _train(
         ):
             raise ParameterError(
                 "{resume}: the checkpoint in {path!r} was made with other settings "
-                "(profile, seed, λ, {use_hgp} or table); use the same ones or a new folder",
+                "(preset, seed, λ, {use_hgp} or table); use the same ones or a new folder",
                 "resume",
                 "use_hgp",
                 path=str(out),
@@ -332,22 +332,22 @@ def _train(
         wall_before = float(state.get("wall_time_s", state.get("wall_s", 0.0)))
     # The trial loop as the environment every learner steps; one decision per env step.
     env = PlatformBalanceEnv(
-        fx=profile.fx, fy=profile.fy, mx=profile.mx, my=profile.my,
-        duration=profile.episode_length_s, decision_interval=profile.decision_interval,
+        fx=preset.fx, fy=preset.fy, mx=preset.mx, my=preset.my,
+        duration=preset.episode_length_s, decision_interval=preset.decision_interval,
     )  # fmt: skip
     wall = time.perf_counter()
     try:
-        for episode in range(start_episode, profile.episodes):
-            if agent.steps >= profile.max_steps:
-                log.info("step budget of %d reached after %d episodes", profile.max_steps,
+        for episode in range(start_episode, preset.episodes):
+            if agent.steps >= preset.max_steps:
+                log.info("step budget of %d reached after %d episodes", preset.max_steps,
                          episode)  # fmt: skip
                 break
             row = {"episode": episode, **run_episode(env, agent, episode_seed(seed, episode))}
             row["wall_time_s"] = round(wall_before + time.perf_counter() - wall, 3)
             rows.append(row)
             if progress is not None:
-                progress(episode + 1, profile.episodes)
-            if (episode + 1) % profile.checkpoint_every == 0:
+                progress(episode + 1, preset.episodes)
+            if (episode + 1) % preset.checkpoint_every == 0:
                 _save_checkpoint(checkpoint, agent, settings, rows)
     finally:
         env.close()
@@ -356,8 +356,8 @@ def _train(
     write_csv_atomic(curve, out / "curve.csv")
     from harness.reports.plots import learning_curve
 
-    learning_curve(curve, out / "curve.png", title=_title(profile))
-    command = _command(profile, seed)
+    learning_curve(curve, out / "curve.png", title=_title(preset))
+    command = _command(preset, seed)
     provenance = {"command": command, **settings, "episodes_run": len(rows)}
     weights = save_weights(out / "weights.pt", agent, provenance, table_sha)
     total_wall = float(rows[-1]["wall_time_s"]) if rows else 0.0
@@ -383,32 +383,35 @@ def _train(
     return TrainResult(out, curve, weights, manifest)
 
 
-def _command(profile: TrainProfile, seed: int) -> str:
-    """The command line that makes this run (the named profile plus its overrides)."""
-    named = PROFILES.get(profile.name)
-    words = [f"harness train dqn --lambda {profile.dqn.lam:g} --profile {profile.name}"]
+def _command(preset: DQNPreset, seed: int) -> str:
+    """The command line that makes this run (the named preset plus its overrides)."""
+    named = PRESETS.get(preset.name)
+    words = [f"harness train dqn --lambda {preset.dqn.lam:g} --preset {preset.name}"]
     words.append(f"--seed {seed}")
-    if not profile.dqn.use_hgp:
+    if not preset.dqn.use_hgp:
         words.append("--no-hgp")
-    if named is None or profile.episodes != named.episodes:
-        words.append(f"--episodes {profile.episodes}")
-    if named is None or profile.max_steps != named.max_steps:
-        words.append(f"--max-steps {profile.max_steps}")
+    if named is None or preset.episodes != named.episodes:
+        words.append(f"--episodes {preset.episodes}")
+    if named is None or preset.max_steps != named.max_steps:
+        words.append(f"--max-steps {preset.max_steps}")
     return " ".join(words)
 
 
 def _learning_settings(settings: dict[str, Any]) -> dict[str, Any]:
     """What decides the learning; the episode count and step budget only say when to stop,
-    so a resumed run may extend them."""
-    profile = {k: v for k, v in settings["profile"].items() if k not in ("episodes", "max_steps")}
-    return {**settings, "profile": profile}
+    so a resumed run may extend them. Checkpoints of version 0.1.0 call the preset
+    "profile"."""
+    settings = dict(settings)
+    named = settings.pop("preset", None) or settings.pop("profile")
+    preset = {k: v for k, v in named.items() if k not in ("episodes", "max_steps")}
+    return {**settings, "preset": preset}
 
 
-def _title(profile: TrainProfile) -> str:
-    which = "HGP + DQN(λ)" if profile.dqn.use_hgp else "DQN(λ) alone"
+def _title(preset: DQNPreset) -> str:
+    which = "HGP + DQN(λ)" if preset.dqn.use_hgp else "DQN(λ) alone"
     return (
-        f"{which}, λ = {profile.dqn.lam:g}: {profile.fx:g} Hz / {profile.mx:g}° roll, "
-        f"{profile.fy:g} Hz / {profile.my:g}° pitch"
+        f"{which}, λ = {preset.dqn.lam:g}: {preset.fx:g} Hz / {preset.mx:g}° roll, "
+        f"{preset.fy:g} Hz / {preset.my:g}° pitch"
     )
 
 
@@ -439,12 +442,12 @@ def _load_checkpoint(path: Path) -> dict[str, Any]:
 
 __all__ = [
     "CURVE_COLUMNS",
-    "PROFILES",
+    "PRESETS",
+    "DQNPreset",
     "DQNTraining",
-    "TrainProfile",
     "TrainResult",
-    "get_profile",
-    "make_profile",
+    "get_preset",
+    "make_preset",
     "save_weights",
     "train",
     "train_dqn",

@@ -6,7 +6,7 @@ takes that state's action with the least expected cost (Eq. 9) among its reduced
 
 Which table: the ``table`` argument of the constructor, else the file named by the
 environment variable ``NAO_HARNESS_HGP_TABLE``, else ``controller/pretrained/hgp_table.npz``
-inside the installed package. Make one with ``harness train hgp --profile quick``.
+inside the installed package. Make one with ``harness train hgp --preset quick``.
 """
 
 from __future__ import annotations
@@ -45,7 +45,7 @@ def load_table(path: Path) -> ActionTable:
     if not path.is_file():
         raise HarnessError(
             f"no HGP action table at {str(path)!r}; make one with `harness train hgp "
-            f"--profile quick --out DIR` and set {TABLE_ENV}=DIR/hgp_table.npz"
+            f"--preset quick --out DIR` and set {TABLE_ENV}=DIR/hgp_table.npz"
         )
     stat = path.stat()
     key = (str(path.resolve()), stat.st_mtime_ns, stat.st_size)

@@ -14,7 +14,7 @@ Outputs in ``--out``:
   does the controller ``sb3:DIR/model.zip``;
 * ``env.json``: what the controller needs to act as in training (algorithm, action space,
   observation, decision interval);
-* ``manifest.json``: command, profile, seed, counts, wall time, versions, SHA-256 of files.
+* ``manifest.json``: command, preset, seed, counts, wall time, versions, SHA-256 of files.
 """
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ ENV_FORMAT = "nao-harness-sb3-env"
 
 
 @dataclass(frozen=True)
-class SB3Profile:
+class SB3Preset:
     """How long to train, on which scenario, and the network size (kept small to ship)."""
 
     name: str
@@ -56,32 +56,32 @@ class SB3Profile:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
-PROFILES: dict[str, SB3Profile] = {
+PRESETS: dict[str, SB3Preset] = {
     # The decision budget of the shipped DQN(λ) networks (20 000), for a like-for-like row.
-    "quick": SB3Profile(name="quick", timesteps=20_000),
-    "long": SB3Profile(name="long", timesteps=500_000, checkpoint_every=50_000),
+    "quick": SB3Preset(name="quick", timesteps=20_000),
+    "long": SB3Preset(name="long", timesteps=500_000, checkpoint_every=50_000),
 }
 
 
-def get_profile(name: str) -> SB3Profile:
+def get_preset(name: str) -> SB3Preset:
     try:
-        return PROFILES[name]
+        return PRESETS[name]
     except KeyError:
         raise HarnessError(
-            f"unknown sb3 profile {name!r}; known profiles: {', '.join(PROFILES)}"
+            f"unknown sb3 preset {name!r}; known presets: {', '.join(PRESETS)}"
         ) from None
 
 
-def env_settings(algo: str, profile: SB3Profile) -> dict[str, Any]:
+def env_settings(algo: str, preset: SB3Preset) -> dict[str, Any]:
     """The environment's settings for an algorithm (what ``env.json`` records)."""
     return {
         "action_space": "discrete" if algo == "dqn" else "box",
         "observation": "scaled",
-        "fx": profile.fx,
-        "fy": profile.fy,
-        "mx": profile.mx,
-        "my": profile.my,
-        "duration": profile.episode_length_s,
+        "fx": preset.fx,
+        "fy": preset.fy,
+        "mx": preset.mx,
+        "my": preset.my,
+        "duration": preset.episode_length_s,
     }
 
 
@@ -125,7 +125,7 @@ class SB3Result:
 
 def train_sb3(
     algo: str,
-    profile: SB3Profile,
+    preset: SB3Preset,
     seed: int,
     out: Path | str,
     envs: int = 1,
@@ -146,7 +146,7 @@ def train_sb3(
         raise ParameterError("{envs} {value!r} must be >= 1", "envs", value=envs)
     if timesteps is not None and timesteps < 1:
         raise ParameterError("{timesteps} {value!r} must be >= 1", "timesteps", value=timesteps)
-    total = profile.timesteps if timesteps is None else int(timesteps)
+    total = preset.timesteps if timesteps is None else int(timesteps)
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise ParameterError("{out} {path!r} exists and is not a folder", "out", path=str(out))
@@ -160,7 +160,7 @@ def train_sb3(
 
     from harness.trials.envs import PlatformBalanceEnv, env_fns
 
-    settings = env_settings(algo, profile)
+    settings = env_settings(algo, preset)
     out.mkdir(parents=True, exist_ok=True)
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # small networks: one thread is fastest, and reproducible
@@ -170,7 +170,7 @@ def train_sb3(
         vec = SubprocVecEnv(env_fns(envs, **settings), start_method="spawn")
     rows: list[dict[str, Any]] = []
     wall0 = time.perf_counter()
-    kwargs = dict(profile.extra)
+    kwargs = dict(preset.extra)
     if algo == "ppo":
         # SB3's rollout of 2048 decisions, shorter only for a run shorter than that.
         kwargs["n_steps"] = min(2048, max(8, total // envs))
@@ -178,10 +178,10 @@ def train_sb3(
     try:
         model = _algorithm(algo)(
             "MlpPolicy", vec, seed=seed, device="cpu", verbose=0,
-            policy_kwargs={"net_arch": list(profile.net_arch)}, **kwargs,
+            policy_kwargs={"net_arch": list(preset.net_arch)}, **kwargs,
         )  # fmt: skip
         checkpoints = CheckpointCallback(
-            max(1, profile.checkpoint_every // envs), str(out / "checkpoints"), name_prefix=algo
+            max(1, preset.checkpoint_every // envs), str(out / "checkpoints"), name_prefix=algo
         )
         model.learn(total, callback=CallbackList([checkpoints, _callback(rows, progress, total,
                                                                          wall0)]))  # fmt: skip
@@ -201,8 +201,8 @@ def train_sb3(
     write_csv_atomic(curve, out / "curve.csv")
     from harness.reports.plots import learning_curve
 
-    learning_curve(curve, out / "curve.png", title=_title(algo, profile))
-    command = f"harness train sb3 --algo {algo} --profile {profile.name} --seed {seed}"
+    learning_curve(curve, out / "curve.png", title=_title(algo, preset))
+    command = f"harness train sb3 --algo {algo} --preset {preset.name} --seed {seed}"
     if envs != 1:
         command += f" --envs {envs}"
     if timesteps is not None:
@@ -212,7 +212,7 @@ def train_sb3(
     manifest = {
         "command": command,
         "algo": algo,
-        "profile": asdict(profile),
+        "preset": asdict(preset),
         "seed": seed,
         "envs": envs,
         "timesteps": int(model.num_timesteps),
@@ -236,22 +236,22 @@ def train_sb3(
 class SB3Training:
     """One Stable-Baselines3 training run (``harness train sb3``): what :func:`train` takes.
 
-    ``algo`` is ``sac``, ``ppo`` or ``dqn``; ``profile`` a name of :data:`PROFILES` or an
-    :class:`SB3Profile`; ``timesteps`` overrides its budget of decisions where not None;
+    ``algo`` is ``sac``, ``ppo`` or ``dqn``; ``preset`` a name of :data:`PRESETS` or an
+    :class:`SB3Preset`; ``timesteps`` overrides its budget of decisions where not None;
     ``envs`` environments run in as many processes; ``out`` defaults to
     ``results/train/sb3-ALGO``.
     """
 
     algo: str
-    profile: str | SB3Profile = "quick"
+    preset: str | SB3Preset = "quick"
     seed: int = 0
     out: Path | str | None = None
     envs: int = 1
     timesteps: int | None = None
 
-    def resolved(self) -> SB3Profile:
-        """The profile (checked)."""
-        return self.profile if isinstance(self.profile, SB3Profile) else get_profile(self.profile)
+    def resolved(self) -> SB3Preset:
+        """The preset (checked)."""
+        return self.preset if isinstance(self.preset, SB3Preset) else get_preset(self.preset)
 
     def folder(self) -> Path:
         """Where the run writes."""
@@ -287,10 +287,10 @@ def save_model(model: Any, out: Path | str, env: Any) -> Path:
     return out / "model.zip"
 
 
-def _title(algo: str, profile: SB3Profile) -> str:
+def _title(algo: str, preset: SB3Preset) -> str:
     return (
-        f"SB3 {algo.upper()}: {profile.fx:g} Hz / {profile.mx:g}° roll, "
-        f"{profile.fy:g} Hz / {profile.my:g}° pitch"
+        f"SB3 {algo.upper()}: {preset.fx:g} Hz / {preset.mx:g}° roll, "
+        f"{preset.fy:g} Hz / {preset.my:g}° pitch"
     )
 
 
@@ -312,10 +312,10 @@ def read_env_file(model: Path) -> dict[str, Any]:
 
 __all__ = [
     "ALGORITHMS",
-    "PROFILES",
-    "SB3Profile",
+    "PRESETS",
+    "SB3Preset",
     "SB3Training",
-    "get_profile",
+    "get_preset",
     "read_env_file",
     "save_model",
     "train",

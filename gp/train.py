@@ -1,6 +1,6 @@
 """``harness train hgp``: collect data, fit the HGP, write the reduced action table.
 
-Profiles (:data:`PROFILES`), one dataclass each holding every setting of the pipeline:
+Presets (:data:`PRESETS`), one dataclass each holding every setting of the pipeline:
 
 * ``quick``: 1000 episodes (about 7000 tuples, one per 0.1 s decision: random actions
   topple the robot within a second or so) and at most 200 tuples per action; about ten
@@ -11,8 +11,8 @@ Profiles (:data:`PROFILES`), one dataclass each holding every setting of the pip
 
 Outputs in ``--out``: ``transitions.npz`` (+ ``transitions.json``, the data manifest),
 ``hgp_table.npz`` (the artifact the ``hgp`` controller and DQN(λ) load) and
-``manifest.json`` (profile, seed, counts, timings, versions, SHA-256 of the files). The
-same profile and seed give the same data and the same table.
+``manifest.json`` (preset, seed, counts, timings, versions, SHA-256 of the files). The
+same preset and seed give the same data and the same table.
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ DATA_NAME = "transitions.npz"
 
 
 @dataclass(frozen=True)
-class Profile:
+class HGPPreset:
     """Every hyperparameter of the ``harness train hgp`` pipeline."""
 
     name: str
@@ -57,15 +57,15 @@ class Profile:
     target: str = "raw"
 
 
-PROFILES: dict[str, Profile] = {
-    "quick": Profile(
+PRESETS: dict[str, HGPPreset] = {
+    "quick": HGPPreset(
         name="quick",
         # A random walk of 0.1 s decisions topples the robot within about 1.5 s (15 tuples):
         # 1000 episodes give every one of the 121 actions more than n_min tuples.
         collect=CollectSettings(episodes=1000, episode_length_s=20.0),
         hgp=HGPSettings(n_max=200, n_fit=100, n_min=30),
     ),
-    "paper": Profile(
+    "paper": HGPPreset(
         name="paper",
         # The paper's cap of 20 000 steps per episode; 10× its 500 episodes because random
         # actions topple this robot within about a second (the paper's episodes ran long).
@@ -81,12 +81,12 @@ PROFILES: dict[str, Profile] = {
 }
 
 
-def get_profile(name: str) -> Profile:
+def get_preset(name: str) -> HGPPreset:
     try:
-        return PROFILES[name]
+        return PRESETS[name]
     except KeyError:
         raise HarnessError(
-            f"unknown HGP profile {name!r}; known profiles: {', '.join(PROFILES)}"
+            f"unknown HGP preset {name!r}; known presets: {', '.join(PRESETS)}"
         ) from None
 
 
@@ -103,56 +103,56 @@ class TrainResult:
 class HGPTraining:
     """One run of the HGP pipeline (``harness train hgp``): what :func:`train` takes.
 
-    ``profile`` is a name of :data:`PROFILES`; ``decision_interval`` overrides the
+    ``preset`` is a name of :data:`PRESETS`; ``decision_interval`` overrides the
     data-collection policy's seconds between two decisions where not None.
     """
 
-    profile: str = "quick"
+    preset: str = "quick"
     seed: int = 0
     out: Path | str = Path("results/train/hgp")
     decision_interval: float | None = None
 
-    def resolved(self) -> Profile:
-        """The profile (checked)."""
-        return get_profile(self.profile)
+    def resolved(self) -> HGPPreset:
+        """The preset (checked)."""
+        return get_preset(self.preset)
 
 
 def train(run: HGPTraining) -> TrainResult:
     """Collect the data, fit the HGP and write the table of ``run``; see :func:`train_hgp`."""
-    return train_hgp(run.profile, run.seed, run.out, decision_interval=run.decision_interval)
+    return train_hgp(run.preset, run.seed, run.out, decision_interval=run.decision_interval)
 
 
 def fit_from_data(
-    data: Transitions, profile: Profile, seed: int, target: tuple[float, float]
+    data: Transitions, preset: HGPPreset, seed: int, target: tuple[float, float]
 ) -> HGPResult:
     """The model half of the pipeline: layer 1, layer 2, Eq. 9, the table."""
     provenance = {
-        "profile": profile.name,
-        "target": profile.target,
+        "preset": preset.name,
+        "target": preset.target,
         "data": {k: v for k, v in data.manifest.items() if k != "episodes"},
     }
     return build_table(
         data.states,
         data.action_index,
-        data.target(profile.target),
+        data.target(preset.target),
         ACTIONS,
         target,
-        profile.hgp,
-        profile.cost,
-        profile.rule,
+        preset.hgp,
+        preset.cost,
+        preset.rule,
         seed=seed,
         provenance=provenance,
     )
 
 
 def train_hgp(
-    profile_name: str, seed: int, out: Path | str, decision_interval: float | None = None
+    preset_name: str, seed: int, out: Path | str, decision_interval: float | None = None
 ) -> TrainResult:
     """Run the whole pipeline and write its artifacts into ``out``."""
-    profile = get_profile(profile_name)
+    preset = get_preset(preset_name)
     if decision_interval is not None:
-        collect_settings = replace(profile.collect, decision_interval=float(decision_interval))
-        profile = replace(profile, collect=collect_settings)
+        collect_settings = replace(preset.collect, decision_interval=float(decision_interval))
+        preset = replace(preset, collect=collect_settings)
     if seed < 0:
         raise HarnessError(f"seed = {seed!r} must be >= 0")
     out = Path(out)
@@ -165,17 +165,17 @@ def train_hgp(
         if done % max(1, total // 10) == 0 or done == total:
             log.info("collected %d/%d episodes", done, total)
 
-    data = collect(profile.collect, seed, progress)
+    data = collect(preset.collect, seed, progress)
     data_path = data.save(out / DATA_NAME)
-    log.info("%d tuples from %d episodes in %.1f s", len(data), profile.collect.episodes,
+    log.info("%d tuples from %d episodes in %.1f s", len(data), preset.collect.episodes,
              data.wall_time_s)  # fmt: skip
     target = tuple(data.manifest["desired_cop_m"])
-    result = fit_from_data(data, profile, seed, (float(target[0]), float(target[1])))
+    result = fit_from_data(data, preset, seed, (float(target[0]), float(target[1])))
     table_path = result.table.save(out / TABLE_NAME)
     manifest = {
-        "command": f"harness train hgp --profile {profile.name} --seed {seed}"
+        "command": f"harness train hgp --preset {preset.name} --seed {seed}"
         + (f" --decision-interval {decision_interval:g}" if decision_interval is not None else ""),
-        "profile": asdict(profile),
+        "preset": asdict(preset),
         "seed": seed,
         "tuples": len(data),
         "falls": data.manifest["falls"],
@@ -204,12 +204,12 @@ def train_hgp(
 
 
 __all__ = [
-    "PROFILES",
+    "PRESETS",
+    "HGPPreset",
     "HGPTraining",
-    "Profile",
     "TrainResult",
     "fit_from_data",
-    "get_profile",
+    "get_preset",
     "train",
     "train_hgp",
 ]

@@ -9,7 +9,7 @@
   :class:`SweepOptions`;
 * :func:`train_hgp`, :func:`train_dqn`, :func:`train_sb3`: the trainers (``harness train
   hgp|dqn|sb3``), each set by one frozen dataclass (:class:`HGPTraining`,
-  :class:`DQNTraining`, :class:`SB3Training`: profile, seed, output folder, overrides).
+  :class:`DQNTraining`, :class:`SB3Training`: preset, seed, output folder, overrides).
 
 A bad argument raises :class:`HarnessError` (a :class:`ParameterError` names the parameter);
 the message is one line.
@@ -134,7 +134,7 @@ def run_system(system: str | Path, out: str | Path, force: bool = False) -> Syst
 def train_hgp(run: HGPTraining | None = None, **fields: Any) -> HGPResult:
     """Collect random-action data, fit the HGP and write its reduced action table.
 
-    Give an :class:`HGPTraining` or its fields (``profile``, ``seed``, ``out``, ...).
+    Give an :class:`HGPTraining` or its fields (``preset``, ``seed``, ``out``, ...).
     """
     from gp.train import HGPTraining, train
 
@@ -146,7 +146,7 @@ def train_dqn(
 ) -> TrainResult:
     """Train DQN(λ) (with the HGP's reduced action sets unless ``use_hgp=False``).
 
-    Give a :class:`DQNTraining` or its fields (``profile``, ``seed``, ``out``, ``episodes``,
+    Give a :class:`DQNTraining` or its fields (``preset``, ``seed``, ``out``, ``episodes``,
     ...); ``progress(done, total)`` is called after each episode.
     """
     from controller.dqn_train import DQNTraining, train
@@ -159,7 +159,7 @@ def train_sb3(
 ) -> SB3Result:
     """Train a Stable-Baselines3 agent (``algo``: sac, ppo or dqn) on PlatformBalance-v0.
 
-    Give an :class:`SB3Training` or its fields (``algo``, ``profile``, ``seed``, ``out``,
+    Give an :class:`SB3Training` or its fields (``algo``, ``preset``, ``seed``, ``out``,
     ``timesteps``, ...); ``progress(done, total)`` is called with the decisions made.
     """
     from controller.sb3_train import SB3Training, train

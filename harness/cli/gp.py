@@ -6,40 +6,31 @@ from pathlib import Path
 
 import click
 
-from harness.common.outputs import OutPath
+from harness.cli.training_options import training_options
 
 
 @click.command("hgp")
-@click.option(
-    "--profile",
-    default="quick",
-    show_default=True,
-    help="Pipeline settings: quick (minutes) or paper (the paper's data budget, hours).",
+@training_options(
+    "Pipeline settings: quick (minutes) or paper (the paper's data budget, hours).",
+    Path("results/train/hgp"),
+    "Folder for transitions.npz, hgp_table.npz and manifest.json.",
 )
-@click.option("--seed", default=0, show_default=True, type=int, help="Seed of the whole run.")
 @click.option(
     "--decision-interval",
     default=None,
     type=float,
     help="Seconds between two decisions of the data-collection policy [default: 0.1].",
 )
-@click.option(
-    "--out",
-    default=Path("results/train/hgp"),
-    show_default=True,
-    type=OutPath(path_type=Path),
-    help="Folder for transitions.npz, hgp_table.npz and manifest.json.",
-)
-def hgp(profile: str, seed: int, decision_interval: float | None, out: Path) -> None:
+def hgp(preset: str, seed: int, decision_interval: float | None, out: Path) -> None:
     """Collect random-action data on the plant, fit the two-layer HGP, write the reduced
     action table that the `hgp` controller loads."""
     from gp.train import HGPTraining, train
     from harness.cli.names import option_names
     from harness.common.outputs import check_writable
 
-    run = HGPTraining(profile, seed, out, decision_interval)
+    run = HGPTraining(preset, seed, out, decision_interval)
     with option_names(out="--out"):
-        run.resolved()  # an unknown profile fails before any simulation starts
+        run.resolved()  # an unknown preset fails before any simulation starts
         check_writable(out, "--out")  # before the data collection, not after it
         result = train(run)
     m = result.manifest

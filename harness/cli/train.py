@@ -7,6 +7,7 @@ from pathlib import Path
 import click
 
 from harness.cli.names import option_names
+from harness.cli.training_options import training_options
 from harness.common.outputs import OutPath
 
 # The library's parameters and the options that set them (for the messages).
@@ -34,21 +35,12 @@ SB3_OPTIONS = {
     "lam",
     default=None,
     type=float,
-    help="λ of the λ-returns, within [0, 1] (default: the profile's, 0.6 as in the paper).",
+    help="λ of the λ-returns, within [0, 1] (default: the preset's, 0.6 as in the paper).",
 )
-@click.option(
-    "--profile",
-    default="quick",
-    show_default=True,
-    help="Training settings: quick (minutes) or paper (322 episodes of 20 000 steps).",
-)
-@click.option("--seed", default=0, show_default=True, type=int, help="Seed of the whole run.")
-@click.option(
-    "--out",
-    default=Path("results/train/dqn"),
-    show_default=True,
-    type=OutPath(path_type=Path),
-    help="Folder for curve.csv/png, checkpoint.pt, weights.pt and manifest.json.",
+@training_options(
+    "Training settings: quick (minutes) or paper (322 episodes of 20 000 steps).",
+    Path("results/train/dqn"),
+    "Folder for curve.csv/png, checkpoint.pt, weights.pt and manifest.json.",
 )
 @click.option("--resume", is_flag=True, help="Continue the run in --out from its checkpoint.")
 @click.option(
@@ -62,9 +54,9 @@ SB3_OPTIONS = {
     type=OutPath(path_type=Path),
     help="HGP reduced action table (default: as the hgp controller finds it).",
 )
-@click.option("--episodes", default=None, type=int, help="Override the profile's episode count.")
+@click.option("--episodes", default=None, type=int, help="Override the preset's episode count.")
 @click.option(
-    "--max-steps", default=None, type=int, help="Override the profile's budget of decisions."
+    "--max-steps", default=None, type=int, help="Override the preset's budget of decisions."
 )
 @click.option(
     "--decision-interval",
@@ -74,7 +66,7 @@ SB3_OPTIONS = {
 )
 def dqn(
     lam: float | None,
-    profile: str,
+    preset: str,
     seed: int,
     out: Path,
     resume: bool,
@@ -94,7 +86,7 @@ def dqn(
     from harness.common.outputs import check_writable
 
     run = DQNTraining(
-        profile=profile, seed=seed, out=out, lam=lam, use_hgp=not no_hgp, episodes=episodes,
+        preset=preset, seed=seed, out=out, lam=lam, use_hgp=not no_hgp, episodes=episodes,
         max_steps=max_steps, decision_interval=decision_interval, table=table, resume=resume,
     )  # fmt: skip
     with option_names(**DQN_OPTIONS):
@@ -130,26 +122,18 @@ def dqn(
     type=click.Choice(["sac", "ppo", "dqn"]),
     help="Stable-Baselines3 algorithm: sac and ppo act on the Box action, dqn on the 121.",
 )
-@click.option(
-    "--profile",
-    default="quick",
-    show_default=True,
-    help="Training budget: quick (20 000 decisions) or long (500 000).",
-)
-@click.option("--seed", default=0, show_default=True, type=int, help="Seed of the whole run.")
-@click.option(
-    "--out",
-    default=None,
-    type=OutPath(path_type=Path),
-    help="Folder for model.zip, env.json, curve.csv/png, checkpoints/ and manifest.json "
+@training_options(
+    "Training budget: quick (20 000 decisions) or long (500 000).",
+    None,
+    "Folder for model.zip, env.json, curve.csv/png, checkpoints/ and manifest.json "
     "[default: results/train/sb3-ALGO].",
 )
 @click.option(
     "--envs", default=1, show_default=True, type=int, help="Environments (one process each)."
 )
-@click.option("--timesteps", default=None, type=int, help="Override the profile's decisions.")
+@click.option("--timesteps", default=None, type=int, help="Override the preset's decisions.")
 def sb3(
-    algo: str, profile: str, seed: int, out: Path | None, envs: int, timesteps: int | None
+    algo: str, preset: str, seed: int, out: Path | None, envs: int, timesteps: int | None
 ) -> None:
     """Train a Stable-Baselines3 agent on the environment nao_harness/PlatformBalance-v0;
     the controller `sb3:DIR/model.zip` evaluates it in every command."""
@@ -160,7 +144,7 @@ def sb3(
     from controller.sb3_train import SB3Training, train
     from harness.common.outputs import check_writable
 
-    run = SB3Training(algo, profile, seed, out, envs, timesteps)
+    run = SB3Training(algo, preset, seed, out, envs, timesteps)
     with option_names(**SB3_OPTIONS):
         settings = run.resolved()
         total = settings.timesteps if timesteps is None else timesteps

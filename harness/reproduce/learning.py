@@ -81,12 +81,12 @@ class Run:
         return f"{method}-lam{self.lam:g}-seed{self.seed}"
 
 
-def _profile(run: Run, scale: LearningScale) -> Any:
-    from controller.dqn_train import make_profile
+def _preset(run: Run, scale: LearningScale) -> Any:
+    from controller.dqn_train import make_preset
 
-    profile = make_profile("quick", lam=run.lam, use_hgp=run.use_hgp, episodes=scale.episodes)
+    preset = make_preset("quick", lam=run.lam, use_hgp=run.use_hgp, episodes=scale.episodes)
     return replace(
-        profile,
+        preset,
         episode_length_s=scale.episode_length_s,
         max_steps=scale.episodes * math.ceil(scale.episode_length_s / 0.01),
     )
@@ -95,7 +95,7 @@ def _profile(run: Run, scale: LearningScale) -> Any:
 def run_one(run: Run, scale: LearningScale, root: Path) -> pd.DataFrame:
     """The curve of one run (trained or continued in ``root``), in :data:`COLUMNS`."""
     out = root / "runs" / run.folder
-    profile = _profile(run, scale)
+    preset = _preset(run, scale)
     if run.learns:
         from controller.dqn_train import train_dqn
 
@@ -104,15 +104,15 @@ def run_one(run: Run, scale: LearningScale, root: Path) -> pd.DataFrame:
             curve = pd.read_csv(out / "curve.csv")
         else:
             curve = train_dqn(
-                profile, run.seed, out, resume=(out / "checkpoint.pt").is_file()
+                preset, run.seed, out, resume=(out / "checkpoint.pt").is_file()
             ).curve
     else:
-        curve = _hgp_only(profile, run.seed, out)
+        curve = _hgp_only(preset, run.seed, out)
     curve = curve.assign(label=run.label, lam=run.lam, use_hgp=run.use_hgp, seed=run.seed)
     return curve[list(COLUMNS)]
 
 
-def _hgp_only(profile: Any, seed: int, out: Path) -> pd.DataFrame:
+def _hgp_only(preset: Any, seed: int, out: Path) -> pd.DataFrame:
     """The ``hgp`` controller on the training scenario, one trial per episode seed."""
     from controller.dqn_train import episode_seed
     from harness.logs.mcap_log import reward
@@ -122,16 +122,16 @@ def _hgp_only(profile: Any, seed: int, out: Path) -> pd.DataFrame:
     path = out / "curve.csv"
     if path.is_file():
         curve = pd.read_csv(path)
-        if len(curve) >= profile.episodes:
-            return curve.iloc[: profile.episodes]
+        if len(curve) >= preset.episodes:
+            return curve.iloc[: preset.episodes]
     scenario = Scenario(
-        fx=profile.fx, fy=profile.fy, mx=profile.mx, my=profile.my,
-        duration=profile.episode_length_s, max_duration=profile.episode_length_s,
+        fx=preset.fx, fy=preset.fy, mx=preset.mx, my=preset.my,
+        duration=preset.episode_length_s, max_duration=preset.episode_length_s,
     )  # fmt: skip
     trial = Trial("hgp")
     rows = []
     try:
-        for episode in range(profile.episodes):
+        for episode in range(preset.episodes):
             result = trial.run(scenario, seed=episode_seed(seed, episode))
             s = result.summary
             r, _ = reward(result.timeseries)

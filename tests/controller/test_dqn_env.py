@@ -15,13 +15,13 @@ from pathlib import Path
 import pandas as pd
 import torch
 
-from controller.dqn_train import make_profile, train_dqn
+from controller.dqn_train import make_preset, train_dqn
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "dqn_reference"
 
 
 def test_training_through_the_environment_gives_the_stored_run(tmp_path: Path) -> None:
-    p = make_profile("quick", lam=0.6, use_hgp=True, episodes=6)
+    p = make_preset("quick", lam=0.6, use_hgp=True, episodes=6)
     dqn = replace(p.dqn, learning_starts=16, batch_size=16, refresh_every=20)
     result = train_dqn(replace(p, episode_length_s=2.0, checkpoint_every=2, dqn=dqn), seed=3,
                        out=tmp_path / "run")  # fmt: skip

@@ -14,7 +14,7 @@ import torch
 from cli_helpers import assert_one_line_error, run_harness
 
 from controller.dqn import PRETRAINED, DQNController, HGPDQNController
-from controller.dqn_train import CURVE_COLUMNS, make_profile, train_dqn
+from controller.dqn_train import CURVE_COLUMNS, make_preset, train_dqn
 from harness.common.errors import HarnessError
 from harness.common.io import file_sha256
 
@@ -23,8 +23,8 @@ from harness.common.io import file_sha256
 EPISODES = 4
 
 
-def _profile(use_hgp: bool = True, episodes: int = EPISODES):
-    p = make_profile("quick", lam=0.6, use_hgp=use_hgp, episodes=episodes)
+def _preset(use_hgp: bool = True, episodes: int = EPISODES):
+    p = make_preset("quick", lam=0.6, use_hgp=use_hgp, episodes=episodes)
     dqn = replace(p.dqn, learning_starts=16, batch_size=16, refresh_every=20)
     return replace(p, episode_length_s=2.0, checkpoint_every=2, dqn=dqn)
 
@@ -32,7 +32,7 @@ def _profile(use_hgp: bool = True, episodes: int = EPISODES):
 @pytest.fixture(scope="module")
 def straight(tmp_path_factory: pytest.TempPathFactory):
     out = tmp_path_factory.mktemp("dqn") / "straight"
-    return train_dqn(_profile(), seed=3, out=out)
+    return train_dqn(_preset(), seed=3, out=out)
 
 
 def _curve_without_wall(path: Path) -> pd.DataFrame:
@@ -58,8 +58,8 @@ def test_training_writes_curve_checkpoint_weights_and_manifest(straight):
 
 def test_resume_continues_exactly_where_it_stopped(straight, tmp_path: Path):
     out = tmp_path / "split"
-    train_dqn(_profile(episodes=2), seed=3, out=out)
-    train_dqn(_profile(episodes=EPISODES), seed=3, out=out, resume=True)
+    train_dqn(_preset(episodes=2), seed=3, out=out)
+    train_dqn(_preset(episodes=EPISODES), seed=3, out=out, resume=True)
     pd.testing.assert_frame_equal(
         _curve_without_wall(out / "curve.csv"), _curve_without_wall(straight.out / "curve.csv")
     )
@@ -70,12 +70,12 @@ def test_resume_continues_exactly_where_it_stopped(straight, tmp_path: Path):
 
 
 def test_same_seed_same_rows_and_another_seed_other_rows(straight, tmp_path: Path):
-    again = train_dqn(_profile(episodes=2), seed=3, out=tmp_path / "again")
+    again = train_dqn(_preset(episodes=2), seed=3, out=tmp_path / "again")
     pd.testing.assert_frame_equal(
         _curve_without_wall(again.out / "curve.csv"),
         _curve_without_wall(straight.out / "curve.csv").iloc[:2],
     )
-    other = train_dqn(_profile(episodes=2), seed=4, out=tmp_path / "other")
+    other = train_dqn(_preset(episodes=2), seed=4, out=tmp_path / "other")
     assert not _curve_without_wall(other.out / "curve.csv").equals(
         _curve_without_wall(again.out / "curve.csv")
     )
@@ -124,7 +124,8 @@ def test_pretrained_artifacts_load_by_default_and_are_small():
     [
         (["--lambda", "1.5"], "lambda = 1.5 must be within [0, 1]"),
         (["--lambda", "-0.2"], "lambda = -0.2 must be within [0, 1]"),
-        (["--profile", "huge"], "unknown DQN profile 'huge'"),
+        (["--preset", "huge"], "unknown DQN preset 'huge'"),
+        (["--profile", "huge"], "unknown DQN preset 'huge'"),  # the former name
         (["--seed", "-1"], "--seed -1 must be >= 0"),
         (["--episodes", "0"], "--episodes 0 must be >= 1"),
         (["--resume"], "no checkpoint.pt"),

@@ -72,7 +72,7 @@ def test_table_for_other_actions_is_refused(tmp_path: Path):
 
 # ---- on the plant: HGP only against random -------------------------------------------------------
 # A lean table made in the test: 150 random-action episodes (one decision per 10 ms step,
-# about 14 000 tuples), at most 60 tuples per action, short fits. The quick profile's table
+# about 14 000 tuples), at most 60 tuples per action, short fits. The quick preset's table
 # is bigger; this one keeps the test near a minute on 2 cores.
 LEAN_EPISODES = 150
 SEEDS = range(10)

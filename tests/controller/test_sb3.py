@@ -36,7 +36,7 @@ def test_training_writes_model_env_curve_checkpoints_and_manifest(tiny: Path) ->
     assert list(curve.columns) == list(CURVE_COLUMNS)
     assert len(curve) >= 1 and curve["steps"].sum() <= 64
     manifest = json.loads((tiny / "manifest.json").read_text())
-    assert manifest["command"].startswith("harness train sb3 --algo ppo --profile quick --seed 3")
+    assert manifest["command"].startswith("harness train sb3 --algo ppo --preset quick --seed 3")
     assert manifest["timesteps"] >= 64
     env = json.loads((tiny / "env.json").read_text())
     assert (env["algo"], env["action_space"], env["observation"]) == ("ppo", "box", "scaled")
@@ -89,7 +89,7 @@ def test_same_seed_same_curve(tiny: Path, tmp_path: Path) -> None:
     ("args", "fragment"),
     [
         (["--algo", "a2c"], "'a2c' is not one of"),
-        (["--algo", "sac", "--profile", "huge"], "unknown sb3 profile 'huge'"),
+        (["--algo", "sac", "--preset", "huge"], "unknown sb3 preset 'huge'"),
         (["--algo", "sac", "--seed", "-1"], "--seed -1 must be >= 0"),
         (["--algo", "sac", "--envs", "0"], "--envs 0 must be >= 1"),
     ],

@@ -197,16 +197,16 @@ def test_too_little_data_for_an_action_is_refused():
         )  # fmt: skip
 
 
-def test_unknown_profile_is_refused_before_any_simulation(tmp_path: Path):
+def test_unknown_preset_is_refused_before_any_simulation(tmp_path: Path):
     from click.testing import CliRunner
 
-    from gp.train import get_profile
+    from gp.train import get_preset
     from harness.cli.gp import hgp
 
-    with pytest.raises(HarnessError, match="unknown HGP profile 'fast'; known profiles: quick"):
-        get_profile("fast")
+    with pytest.raises(HarnessError, match="unknown HGP preset 'fast'; known presets: quick"):
+        get_preset("fast")
     result = CliRunner().invoke(
-        hgp, ["--profile", "fast", "--out", str(tmp_path / "out")], standalone_mode=False
+        hgp, ["--preset", "fast", "--out", str(tmp_path / "out")], standalone_mode=False
     )
     assert isinstance(result.exception, HarnessError)
     assert not (tmp_path / "out").exists()

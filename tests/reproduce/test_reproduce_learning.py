@@ -45,12 +45,12 @@ def test_fig5_rows_are_the_training_runs_own_curves(fig5: Path):
 
 
 def test_hgp_only_rows_are_plain_trials_of_the_hgp_controller(fig5: Path):
-    from controller.dqn_train import episode_seed, make_profile
+    from controller.dqn_train import episode_seed, make_preset
     from harness.trials.scenario import Scenario
     from harness.trials.trial import run_trial
 
     table = pd.read_csv(fig5 / "fig5.csv")
-    p = make_profile("quick")
+    p = make_preset("quick")
     row = table[(table["label"] == HGP_ONLY) & (table["seed"] == 0)].iloc[1]
     scenario = Scenario(fx=p.fx, fy=p.fy, mx=p.mx, my=p.my, duration=30.0, max_duration=30.0)
     ref = run_trial("hgp", scenario, seed=episode_seed(0, 1), timeseries=False).summary
