@@ -103,9 +103,7 @@ def run_one(run: Run, scale: LearningScale, root: Path) -> pd.DataFrame:
         if done.is_file() and json.loads(done.read_text())["episodes_run"] >= scale.episodes:
             curve = pd.read_csv(out / "curve.csv")
         else:
-            curve = train_dqn(
-                preset, run.seed, out, resume=(out / "checkpoint.pt").is_file()
-            ).curve
+            curve = train_dqn(preset, run.seed, out, resume=(out / "checkpoint.pt").is_file()).curve
     else:
         curve = _hgp_only(preset, run.seed, out)
     curve = curve.assign(label=run.label, lam=run.lam, use_hgp=run.use_hgp, seed=run.seed)
