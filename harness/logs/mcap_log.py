@@ -76,8 +76,8 @@ def _channels() -> dict[str, list[Field]]:
             ("raw_y_m", "sensors_cop_y_raw_m", "number", "m"),
             ("filtered_x_m", "sensors_cop_x_m", "number", "m"),
             ("filtered_y_m", "sensors_cop_y_m", "number", "m"),
-            ("desired_x_m", "cop_desired_x_m", "number", "m"),
-            ("desired_y_m", "cop_desired_y_m", "number", "m"),
+            ("desired_x_m", "cop_x_desired_m", "number", "m"),
+            ("desired_y_m", "cop_y_desired_m", "number", "m"),
             ("err_true_m", "cop_err_true_m", "number", "m"),
             ("err_raw_m", "cop_err_raw_m", "number", "m"),
             ("err_filtered_m", "cop_err_filtered_m", "number", "m"),
@@ -118,8 +118,8 @@ CHANNELS: dict[str, list[Field]] = _channels()
 def reward(frame: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
     """The paper's reward per step (:mod:`harness.trials.reward`), and whether the CoP is in the
     stable region; S is the filtered state the controller sees."""
-    dx = frame["sensors_cop_x_m"].to_numpy(float) - frame["cop_desired_x_m"].to_numpy(float)
-    dy = frame["sensors_cop_y_m"].to_numpy(float) - frame["cop_desired_y_m"].to_numpy(float)
+    dx = frame["sensors_cop_x_m"].to_numpy(float) - frame["cop_x_desired_m"].to_numpy(float)
+    dy = frame["sensors_cop_y_m"].to_numpy(float) - frame["cop_y_desired_m"].to_numpy(float)
     r = rewards(
         dx,
         dy,
@@ -242,11 +242,11 @@ class _SceneChannels:
         )  # (steps, frames, 7)
         self.fsr = data[[f"plant_fsr_{f}_N" for f in FSRS]].to_numpy(float)
         self.cops = {
-            label: data[[f"{prefix}_x_m", f"{prefix}_y_m"]].to_numpy(float)
-            for label, prefix in (
-                ("true", "plant_cop"),
-                ("filtered", "sensors_cop"),
-                ("desired", "cop_desired"),
+            label: data[list(columns)].to_numpy(float)
+            for label, columns in (
+                ("true", ("plant_cop_x_m", "plant_cop_y_m")),
+                ("filtered", ("sensors_cop_x_m", "sensors_cop_y_m")),
+                ("desired", ("cop_x_desired_m", "cop_y_desired_m")),
             )
         }
 

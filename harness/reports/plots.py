@@ -157,8 +157,8 @@ def cop_scatter(samples: pd.DataFrame, cells: pd.DataFrame, path: Path, title: s
     fig = Figure(figsize=(11, 4.8))
     left, right = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
     if len(samples):
-        x_d = float(samples["cop_desired_x_m"].iloc[0])
-        y_d = float(samples["cop_desired_y_m"].iloc[0])
+        x_d = float(samples["cop_x_desired_m"].iloc[0])
+        y_d = float(samples["cop_y_desired_m"].iloc[0])
         hx, hy = STABLE_HALF_WIDTHS_M
         for ax in (left, right):
             ax.add_patch(
@@ -173,15 +173,16 @@ def cop_scatter(samples: pd.DataFrame, cells: pd.DataFrame, path: Path, title: s
     for (key, group), colour in zip(groups, colours, strict=True):
         fx, fy = key
         label = f"$f_x$ = $f_y$ = {fx:g} Hz" if fx == fy else f"$f_x$ = {fx:g}, $f_y$ = {fy:g} Hz"
-        left.scatter(group["cop_y_m"], group["cop_x_m"], s=9, color=colour, alpha=0.7, label=label)
+        left.scatter(group["sensors_cop_y_m"], group["sensors_cop_x_m"], s=9, color=colour,
+                     alpha=0.7, label=label)  # fmt: skip
         bounds = cells[(cells["fx_hz"] == fx) & (cells["fy_hz"] == fy)]
         if len(bounds):
             b = bounds.iloc[0]
             right.add_patch(
                 Rectangle(
-                    (b["cop_y_min_m"], b["cop_x_min_m"]),
-                    b["cop_y_max_m"] - b["cop_y_min_m"],
-                    b["cop_x_max_m"] - b["cop_x_min_m"],
+                    (b["sensors_cop_y_min_m"], b["sensors_cop_x_min_m"]),
+                    b["sensors_cop_y_max_m"] - b["sensors_cop_y_min_m"],
+                    b["sensors_cop_x_max_m"] - b["sensors_cop_x_min_m"],
                     fill=False,
                     edgecolor=colour,
                     lw=1.4,
@@ -193,10 +194,10 @@ def cop_scatter(samples: pd.DataFrame, cells: pd.DataFrame, path: Path, title: s
         ax.set_ylabel("fore-aft $x$ (m), the paper's Y")
         ax.set_title(name, fontsize=10)
     if len(samples):
-        lo_y = min(samples["cop_y_m"].min(), cells["cop_y_min_m"].min())
-        hi_y = max(samples["cop_y_m"].max(), cells["cop_y_max_m"].max())
-        lo_x = min(samples["cop_x_m"].min(), cells["cop_x_min_m"].min())
-        hi_x = max(samples["cop_x_m"].max(), cells["cop_x_max_m"].max())
+        lo_y = min(samples["sensors_cop_y_m"].min(), cells["sensors_cop_y_min_m"].min())
+        hi_y = max(samples["sensors_cop_y_m"].max(), cells["sensors_cop_y_max_m"].max())
+        lo_x = min(samples["sensors_cop_x_m"].min(), cells["sensors_cop_x_min_m"].min())
+        hi_x = max(samples["sensors_cop_x_m"].max(), cells["sensors_cop_x_max_m"].max())
         pad = 0.1 * max(hi_y - lo_y, hi_x - lo_x, 0.02)
         for ax in (left, right):
             ax.set_xlim(min(lo_y, y_d - hy) - pad, max(hi_y, y_d + hy) + pad)

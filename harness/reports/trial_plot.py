@@ -41,8 +41,8 @@ REQUIRED_COLUMNS: tuple[str, ...] = (
     "plant_cop_y_m",
     "sensors_cop_x_m",
     "sensors_cop_y_m",
-    "cop_desired_x_m",
-    "cop_desired_y_m",
+    "cop_x_desired_m",
+    "cop_y_desired_m",
     *(f"plant_fsr_{f}_N" for f in FSRS),
     "sensors_load_left_N",
     "sensors_load_right_N",
@@ -117,7 +117,7 @@ def draw_trial(frame: pd.DataFrame, summary: Mapping[str, Any] | None = None) ->
         (ax_x, "x", STABLE_HALF_WIDTHS_M[0], "fore-aft"),
         (ax_y, "y", STABLE_HALF_WIDTHS_M[1], "lateral"),
     ):
-        desired = frame[f"cop_desired_{axis}_m"].to_numpy(float) * 1e3
+        desired = frame[f"cop_{axis}_desired_m"].to_numpy(float) * 1e3
         ax.fill_between(
             t, desired - half * 1e3, desired + half * 1e3, color="tab:green", alpha=0.15,
             lw=0, label="stable region",

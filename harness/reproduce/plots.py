@@ -56,15 +56,15 @@ def _samples_panel(
 ) -> None:
     """The sampled (filtered) CoP: lateral y across, fore-aft x up, as the paper's Fig. 6."""
     if len(samples):
-        x_d = float(samples["cop_desired_x_m"].iloc[0])
-        y_d = float(samples["cop_desired_y_m"].iloc[0])
+        x_d = float(samples["cop_x_desired_m"].iloc[0])
+        y_d = float(samples["cop_y_desired_m"].iloc[0])
         hx, hy = STABLE_HALF_WIDTH_M["x"], STABLE_HALF_WIDTH_M["y"]
         ax.add_patch(Rectangle((y_d - hy, x_d - hx), 2 * hy, 2 * hx, color="tab:blue",
                                alpha=0.2, label="stable region (paper)"))  # fmt: skip
         ax.axvline(y_d, color="k", ls="--", lw=0.7)
         ax.axhline(x_d, color="k", ls="--", lw=0.7, label="desired CoP")
     for (fx, fy), group in samples.groupby(["fx_hz", "fy_hz"], sort=True):
-        ax.scatter(group["cop_y_m"], group["cop_x_m"], s=8, alpha=0.7,
+        ax.scatter(group["sensors_cop_y_m"], group["sensors_cop_x_m"], s=8, alpha=0.7,
                    color=colours[fx, fy], label=_frequency_label(fx, fy))  # fmt: skip
     ax.set_xlabel(AXIS_LABELS["y"])
     ax.set_ylabel(AXIS_LABELS["x"])
@@ -86,13 +86,14 @@ def _bounds_panel(
     df = cells.sort_values("fx_hz")
     f = df["fx_hz"].to_numpy(float)
     if len(df):
-        _stable_region(ax, axis, float(df[f"cop_desired_{axis}_m"].iloc[0]), label=True)
-    low, high = df[f"cop_{axis}_min_m"].to_numpy(float), df[f"cop_{axis}_max_m"].to_numpy(float)
+        _stable_region(ax, axis, float(df[f"cop_{axis}_desired_m"].iloc[0]), label=True)
+    low = df[f"sensors_cop_{axis}_min_m"].to_numpy(float)
+    high = df[f"sensors_cop_{axis}_max_m"].to_numpy(float)
     ax.fill_between(f, low, high, color="tab:red", alpha=0.15, lw=0)
     ax.plot(f, low, "-", color="tab:red", lw=1.4, label="filtered CoP: min, max")
     ax.plot(f, high, "-", color="tab:red", lw=1.4)
-    ax.plot(f, df[f"cop_true_{axis}_min_m"], "--", color="0.3", lw=1, label="true CoP: min, max")
-    ax.plot(f, df[f"cop_true_{axis}_max_m"], "--", color="0.3", lw=1)
+    ax.plot(f, df[f"plant_cop_{axis}_min_m"], "--", color="0.3", lw=1, label="true CoP: min, max")
+    ax.plot(f, df[f"plant_cop_{axis}_max_m"], "--", color="0.3", lw=1)
     points = [colours[fx, fy_] for fx, fy_ in zip(df["fx_hz"], df["fy_hz"], strict=True)]
     ax.scatter(np.r_[f, f], np.r_[low, high], c=points + points, s=28, zorder=3)
     fell = df["success_rate"].to_numpy(float) < 1

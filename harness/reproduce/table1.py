@@ -41,7 +41,10 @@ from harness.trials.trial import CONTROL_STEP
 
 LABELS = ("true", "filtered")
 # Columns of the samples that give each CoP (x, y) and the desired CoP.
-COP_COLUMNS = {"true": ("cop_true_x_m", "cop_true_y_m"), "filtered": ("cop_x_m", "cop_y_m")}
+COP_COLUMNS = {
+    "true": ("plant_cop_x_m", "plant_cop_y_m"),
+    "filtered": ("sensors_cop_x_m", "sensors_cop_y_m"),
+}
 
 
 @dataclass(frozen=True)
@@ -93,8 +96,8 @@ def last_errors(samples: pd.DataFrame) -> pd.DataFrame:
     last = samples.sort_values(["trial_id", "sample"]).groupby("trial_id").tail(1)
     out = pd.DataFrame({"trial_id": last["trial_id"], "last_time_s": last["time_s"]})
     for label, (x, y) in COP_COLUMNS.items():
-        dx = last[x] - last["cop_desired_x_m"]
-        dy = last[y] - last["cop_desired_y_m"]
+        dx = last[x] - last["cop_x_desired_m"]
+        dy = last[y] - last["cop_y_desired_m"]
         out[f"cop_err_{label}_fall_m"] = np.hypot(dx, dy)
     return out.reset_index(drop=True)
 

@@ -45,12 +45,12 @@ def bounds_frame(samples: pd.DataFrame) -> pd.DataFrame:
     for key, group in samples.groupby(CELL_KEYS, sort=True):
         row = dict(zip(CELL_KEYS, key, strict=True))
         row["n_samples"] = len(group)
-        for prefix, label in (("cop", ""), ("cop_true", "true_")):
+        for signal in ("sensors_cop", "plant_cop"):  # filtered and true
             for axis in ("x", "y"):
-                values = group[f"{prefix}_{axis}_m"]
-                row[f"cop_{label}{axis}_min_m"] = float(values.min())
-                row[f"cop_{label}{axis}_max_m"] = float(values.max())
-        row["cop_desired_x_m"] = float(group["cop_desired_x_m"].iloc[0])
-        row["cop_desired_y_m"] = float(group["cop_desired_y_m"].iloc[0])
+                values = group[f"{signal}_{axis}_m"]
+                row[f"{signal}_{axis}_min_m"] = float(values.min())
+                row[f"{signal}_{axis}_max_m"] = float(values.max())
+        row["cop_x_desired_m"] = float(group["cop_x_desired_m"].iloc[0])
+        row["cop_y_desired_m"] = float(group["cop_y_desired_m"].iloc[0])
         rows.append(row)
     return pd.DataFrame(rows)

@@ -30,7 +30,7 @@ import pandas as pd
 
 from harness.common.errors import HarnessError
 from harness.common.io import write_csv_atomic, write_json_atomic
-from harness.sweeps.worker import SAMPLE_COLUMNS, TRIAL_COLUMNS
+from harness.sweeps.worker import FORMER_SAMPLE_NAMES, SAMPLE_COLUMNS, TRIAL_COLUMNS
 
 TRIALS = "trials.csv"
 SAMPLES = "cop_samples.csv"
@@ -158,15 +158,24 @@ def _repair_tail(path: Path) -> None:
         f.truncate(data.rfind(b"\n") + 1)
 
 
-def _read_table(path: Path, columns: Iterable[str]) -> pd.DataFrame:
+def _read_table(
+    path: Path, columns: Iterable[str], former_names: Mapping[str, str] | None = None
+) -> pd.DataFrame:
     columns = list(columns)
     if not path.is_file() or path.stat().st_size == 0:
         return pd.DataFrame(columns=columns)
     df = pd.read_csv(path, **_READ_OPTIONS)
+    if former_names:
+        df = df.rename(columns=former_names)
     missing = [c for c in columns if c not in df.columns]
     if missing:
         raise HarnessError(f"{path}: columns {missing} are missing; not a table of this sweep")
     return df[columns]
+
+
+def _header(path: Path) -> list[str]:
+    with open(path, newline="") as f:
+        return f.readline().rstrip("\r\n").split(",")
 
 
 def _csv_lines(rows: Iterable[Mapping[str, Any]], columns: tuple[str, ...]) -> str:
@@ -229,11 +238,11 @@ class SweepStore:
         self.known = {str(r["trial_id"]): r for r in df.to_dict("records")}
         if samples.is_file():
             # Samples are written before their trial's row: drop those of unrecorded trials.
-            s = _read_table(samples, SAMPLE_COLUMNS)
+            s = _read_table(samples, SAMPLE_COLUMNS, FORMER_SAMPLE_NAMES)
             keep = s[s["trial_id"].astype(str).isin(self.known)]
             keep = keep.drop_duplicates(["trial_id", "sample"], keep="first")
-            if len(keep) != len(s):
-                write_csv_atomic(keep, samples)
+            if len(keep) != len(s) or _header(samples) != list(SAMPLE_COLUMNS):
+                write_csv_atomic(keep, samples)  # new rows are appended under today's names
         self._trials = self._append_handle(trials, TRIAL_COLUMNS)
         runs = self.manifest.get("runs", [])
         if runs and runs[-1].get("status") is None:
@@ -294,7 +303,7 @@ class SweepStore:
         return df.sort_values(SORT_KEYS, kind="stable").reset_index(drop=True)
 
     def samples(self) -> pd.DataFrame:
-        df = _read_table(self.root / SAMPLES, SAMPLE_COLUMNS)
+        df = _read_table(self.root / SAMPLES, SAMPLE_COLUMNS, FORMER_SAMPLE_NAMES)
         df = df.drop_duplicates(["trial_id", "sample"])
         return df.sort_values([*SORT_KEYS[:-1], "sample"], kind="stable").reset_index(drop=True)
 

@@ -28,6 +28,17 @@ LOG_POLICIES = ("none", "failed", "all")
 # The columns of trials.csv, in order: the trial's id and its summary row.
 TRIAL_COLUMNS: tuple[str, ...] = ("trial_id", *(c for c in SUMMARY_COLUMNS if c != "profile"))
 
+# The signals a CoP sample holds, under their names in the trial's time series.
+SAMPLED_SIGNALS: tuple[str, ...] = (
+    "plant_cop_x_m",  # the true CoP, from the plant's contact forces
+    "plant_cop_y_m",
+    "sensors_cop_x_raw_m",  # from the noisy FSR readings
+    "sensors_cop_y_raw_m",
+    "sensors_cop_x_m",  # Kalman-filtered: what the controller sees
+    "sensors_cop_y_m",
+    "cop_x_desired_m",
+    "cop_y_desired_m",
+)
 SAMPLE_COLUMNS: tuple[str, ...] = (
     "trial_id",
     "fx_hz",
@@ -37,16 +48,20 @@ SAMPLE_COLUMNS: tuple[str, ...] = (
     "seed",
     "sample",
     "time_s",
-    "cop_true_x_m",
-    "cop_true_y_m",
-    "cop_raw_x_m",
-    "cop_raw_y_m",
-    "cop_x_m",
-    "cop_y_m",
-    "cop_desired_x_m",
-    "cop_desired_y_m",
+    *SAMPLED_SIGNALS,
     "success",
 )
+# Sample columns of version 0.1.0, before they took the time series' names.
+FORMER_SAMPLE_NAMES = {
+    "cop_true_x_m": "plant_cop_x_m",
+    "cop_true_y_m": "plant_cop_y_m",
+    "cop_raw_x_m": "sensors_cop_x_raw_m",
+    "cop_raw_y_m": "sensors_cop_y_raw_m",
+    "cop_x_m": "sensors_cop_x_m",
+    "cop_y_m": "sensors_cop_y_m",
+    "cop_desired_x_m": "cop_x_desired_m",
+    "cop_desired_y_m": "cop_y_desired_m",
+}
 
 
 @dataclass(frozen=True)
@@ -132,14 +147,7 @@ def sample_cop(frame: pd.DataFrame, spec: TrialSpec, n: int, success: bool) -> l
                 "seed": spec.seed,
                 "sample": k,
                 "time_s": float(r["time_s"]),
-                "cop_true_x_m": float(r["plant_cop_x_m"]),
-                "cop_true_y_m": float(r["plant_cop_y_m"]),
-                "cop_raw_x_m": float(r["sensors_cop_x_raw_m"]),
-                "cop_raw_y_m": float(r["sensors_cop_y_raw_m"]),
-                "cop_x_m": float(r["sensors_cop_x_m"]),
-                "cop_y_m": float(r["sensors_cop_y_m"]),
-                "cop_desired_x_m": float(r["cop_desired_x_m"]),
-                "cop_desired_y_m": float(r["cop_desired_y_m"]),
+                **{name: float(r[name]) for name in SAMPLED_SIGNALS},
                 "success": success,
             }
         )

@@ -304,8 +304,8 @@ def _timeseries(df: pd.DataFrame, cop_d: tuple[float, float]) -> pd.DataFrame:
         renamed[column] = f"{base}_{suffix}" if suffix else base
     out = df.rename(columns=renamed)
     x_d, y_d = cop_d
-    out["cop_desired_x_m"] = x_d
-    out["cop_desired_y_m"] = y_d
+    out["cop_x_desired_m"] = x_d
+    out["cop_y_desired_m"] = y_d
     sources = {
         "true": "plant_cop_{}_m",
         "raw": "sensors_cop_{}_raw_m",

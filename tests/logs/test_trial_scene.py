@@ -195,15 +195,19 @@ def test_scene_names_every_body_once_and_draws_fsr_and_cop(evaluated):
     centres = sorted((round(s.pose.position.x, 12), round(s.pose.position.y, 12))
                      for s in cop.spheres)  # fmt: skip
     expected = sorted(
-        (round(row[f"{p}_x_m"], 12), round(row[f"{p}_y_m"], 12))
-        for p in ("plant_cop", "sensors_cop", "cop_desired")
+        (round(row[x], 12), round(row[y], 12))
+        for x, y in (
+            ("plant_cop_x_m", "plant_cop_y_m"),
+            ("sensors_cop_x_m", "sensors_cop_y_m"),
+            ("cop_x_desired_m", "cop_y_desired_m"),
+        )
     )
     assert centres == expected
     (region,) = cop.lines
     xs = sorted({round(p.x, 9) for p in region.points})
     ys = sorted({round(p.y, 9) for p in region.points})
-    assert xs == [round(row["cop_desired_x_m"] + d, 9) for d in (-0.005, 0.005)]
-    assert ys == [round(row["cop_desired_y_m"] + d, 9) for d in (-0.010, 0.010)]
+    assert xs == [round(row["cop_x_desired_m"] + d, 9) for d in (-0.005, 0.005)]
+    assert ys == [round(row["cop_y_desired_m"] + d, 9) for d in (-0.010, 0.010)]
 
 
 def test_the_log_keeps_its_json_channels_and_names_foxglove_schemas(evaluated):

@@ -74,10 +74,10 @@ def test_fig6_is_the_frequency_scan_at_the_paper_settings(tmp_path):
         mine = samples[samples["fx_hz"] == row.fx_hz]
         assert row.n_samples == len(mine) == 100  # the paper's 100 points per trial
         for axis in ("x", "y"):
-            assert getattr(row, f"cop_{axis}_min_m") == mine[f"cop_{axis}_m"].min()
-            assert getattr(row, f"cop_{axis}_max_m") == mine[f"cop_{axis}_m"].max()
-            assert getattr(row, f"cop_true_{axis}_min_m") == mine[f"cop_true_{axis}_m"].min()
-            assert getattr(row, f"cop_true_{axis}_max_m") == mine[f"cop_true_{axis}_m"].max()
+            assert getattr(row, f"sensors_cop_{axis}_min_m") == mine[f"sensors_cop_{axis}_m"].min()
+            assert getattr(row, f"sensors_cop_{axis}_max_m") == mine[f"sensors_cop_{axis}_m"].max()
+            assert getattr(row, f"plant_cop_{axis}_min_m") == mine[f"plant_cop_{axis}_m"].min()
+            assert getattr(row, f"plant_cop_{axis}_max_m") == mine[f"plant_cop_{axis}_m"].max()
     assert_units(fig6)
     assert_png(out / "fig6.png")
 
