@@ -165,7 +165,7 @@ def export_controller_fmu(
         out = out / f"{ident}.fmu"
     from harness.common.outputs import check_new_file
 
-    check_new_file(out, "--out", force=overwrite)
+    check_new_file(out, "out", overwrite, force_parameter="overwrite")
     for f in project_files:
         if not Path(f).exists():
             raise HarnessError(f"project file {f} does not exist")

@@ -8,7 +8,6 @@ roll (side view, where step 3's trunk lean keeps the uphill ankle inside its lim
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 from pathlib import Path
@@ -18,6 +17,7 @@ import numpy as np
 
 from controller.ik import IKFamily, ik_targets
 from controller.ik_level import LEG, correction, link_poses
+from harness.common.figures import figure_script, save_png
 from harness.robot.initial import platform_rotation
 
 if TYPE_CHECKING:
@@ -88,19 +88,9 @@ def draw(path: str | Path | None = None) -> Figure:
     )
     fig.tight_layout()
     if path is not None:
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(path, dpi=120)
+        save_png(fig, path, dpi=120, tight=False)
     return fig
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description="draw the IK postures")
-    parser.add_argument("out", nargs="?", default="docs/img/ik.png", help="PNG file")
-    args = parser.parse_args(argv)
-    draw(path=args.out)
-    print(f"wrote {args.out}")
-    return 0
-
-
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(figure_script(draw, "draw the IK postures", "docs/img/ik.png"))

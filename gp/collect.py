@@ -43,7 +43,7 @@ import numpy as np
 
 from controller.discrete import DECISION_INTERVAL, DiscreteActionController
 from controller.ik import ACTIONS
-from harness.common.errors import HarnessError
+from harness.common.errors import HarnessError, ParameterError
 from harness.common.io import write_json_atomic, write_npz_atomic
 
 TRANSITIONS_FORMAT = "nao-harness-hgp-transitions"
@@ -104,7 +104,11 @@ class CollectSettings:
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.decision_interval) and self.decision_interval > 0):
-            raise HarnessError(f"--decision-interval {self.decision_interval!r} must be > 0")
+            raise ParameterError(
+                "{decision_interval} {value!r} must be > 0",
+                "decision_interval",
+                value=self.decision_interval,
+            )
         if self.episodes < 1 or self.episode_length_s <= 0:
             raise HarnessError(
                 f"collection needs episodes >= 1 and a positive episode length; got "

@@ -161,3 +161,25 @@ def test_no_module_is_over_500_lines() -> None:
         if (n := len(path.read_text().splitlines())) > 500
     }
     assert not long, f"modules over 500 lines: {long}"
+
+
+def third_party_imports(path: Path) -> set[str]:
+    """Top-level names of every module ``path`` imports, lazily or not."""
+    found: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+        if isinstance(node, ast.Import):
+            found.update(alias.name.partition(".")[0] for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+            found.add(node.module.partition(".")[0])
+    return found
+
+
+def test_only_the_cli_speaks_click() -> None:
+    """The command line is one package: the library below it takes arguments and raises
+    errors that name them, and never defines options (so it can be used without click)."""
+    wrong = [
+        name
+        for name, path in sorted(module_files().items())
+        if not within(name, (CLI,)) and "click" in third_party_imports(path)
+    ]
+    assert not wrong, "modules outside harness.cli that import click: " + ", ".join(wrong)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from harness.cli.training_options import training_options
+from harness.cli.options import training_options
 
 
 @click.command("hgp")
@@ -31,7 +31,7 @@ def hgp(preset: str, seed: int, decision_interval: float | None, out: Path) -> N
     run = HGPTraining(preset, seed, out, decision_interval)
     with option_names(out="--out"):
         run.resolved()  # an unknown preset fails before any simulation starts
-        check_writable(out, "--out")  # before the data collection, not after it
+        check_writable(out, "out")  # before the data collection, not after it
         result = train(run)
     m = result.manifest
     click.echo(

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import click
 
+from harness.cli.options import OutPath
 from harness.common.errors import HarnessError
-from harness.common.outputs import OutPath
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -41,7 +41,7 @@ def cosim(system: Path, out: Path, force: bool) -> None:
         raise HarnessError(f"SYSTEM {str(system)!r} is a folder; give a system file (TOML)")
     if not system.is_file():
         raise HarnessError(f"SYSTEM {str(system)!r}: no such file; give a system file (TOML)")
-    check_new_file(out, "--out", force)
+    check_new_file(out, "out", force)
     result, written = run_system(system, out, resolve=load_class)
     click.echo(f"{written}: {result.reason} at t = {result.time:g} s after {result.steps} steps")
     if not result.ok:
@@ -142,9 +142,9 @@ def evaluate(
         _check_profile_file(profile)
     check_seed(seed)
     names = ["summary.csv", "timeseries.csv", *([] if no_plot else ["trial.png"])]
-    check_output_folder(out, "--out", force, names)
+    check_output_folder(out, "out", force, names)
     if log is not None:
-        check_new_file(log, "--log", force, (".mcap",))
+        check_new_file(log, "log", force, (".mcap",))
     from harness.cli.sweep import controller_with_options
 
     controller = controller_with_options(controller, decision_interval)
@@ -232,7 +232,7 @@ def plot(folder: Path, out: Path | None) -> None:
     from harness.common.outputs import check_writable
     from harness.reports.trial_plot import plot_folder
 
-    check_writable(out if out is not None else folder, "--out")
+    check_writable(out if out is not None else folder, "out")
     click.echo(f"{plot_folder(folder, out)}: trial plot")
 
 
@@ -246,11 +246,13 @@ def plot(folder: Path, out: Path | None) -> None:
 @click.option("--size", default=400, show_default=True, type=int, help="Image width (pixels).")
 def replay(log: Path, out: Path, fps: float, speed: float, size: int) -> None:
     """Render the 3-D replay of a trial LOG (.mcap with the scene) with matplotlib."""
+    from harness.cli.names import option_names
     from harness.common.outputs import check_writable
     from harness.logs.replay import render
 
-    check_writable(out, "--out")  # before the frames are drawn
-    path, frames = render(log, out, fps=fps, speed=speed, size_px=size)
+    check_writable(out, "out")  # before the frames are drawn
+    with option_names(size_px="--size"):
+        path, frames = render(log, out, fps=fps, speed=speed, size_px=size)
     click.echo(f"{path}: {frames} frames at {fps:g} fps")
 
 
@@ -266,8 +268,10 @@ def replay(log: Path, out: Path, fps: float, speed: float, size: int) -> None:
 def export_fmu(controller_name: str, out: Path, force: bool) -> None:
     """Export a controller as an FMI 2.0 co-simulation FMU (pythonfmu), validated with FMPy."""
     from controller.export import export_controller_fmu
+    from harness.cli.names import option_names
 
-    path = export_controller_fmu(controller_name, out, overwrite=force)
+    with option_names(overwrite="--force"):
+        path = export_controller_fmu(controller_name, out, overwrite=force)
     click.echo(f"{path}: FMI 2.0 co-simulation FMU of controller {controller_name!r}")
 
 
@@ -314,7 +318,9 @@ def main(argv: list[str] | None = None) -> None:
     try:
         cli.main(args=argv, prog_name="harness", standalone_mode=False)
     except HarnessError as exc:
-        click.echo(f"harness: error: {exc}", err=True)
+        from harness.cli.names import cli_message
+
+        click.echo(f"harness: error: {cli_message(exc)}", err=True)
         sys.exit(2)
     except click.exceptions.Abort:
         click.echo("harness: interrupted", err=True)

@@ -7,11 +7,11 @@ settings; ``--scale quick|paper`` picks the sizes. Every option is checked, and 
 controller built once, before anything is written or run; a bad one ends with one line and
 exit status 2 (:func:`harness.cli.main`).
 
-Adding an experiment from another module, e.g. ``fig4b`` in ``harness/reproduce/learning.py``:
+Adding an experiment from another module, e.g. ``fig4b`` in ``harness/cli/reproduce_learning.py``:
 decorate its click command with :func:`reproduce_options` (or only
-:func:`harness.reproduce.scales.scale_option`), pick its sizes with
+:func:`harness.cli.options.scale_option`), pick its sizes with
 :func:`harness.reproduce.scales.resolve_scale`, and add one line to :data:`LAZY_COMMANDS`
-(``"fig4b": "harness.reproduce.learning:fig4b"``). Lazy registration imports the module only
+(``"fig4b": "harness.cli.reproduce_learning:fig4b"``). Lazy registration imports the module only
 when its command runs, so ``harness --help`` does not import what the experiments need.
 """
 
@@ -24,6 +24,7 @@ from typing import Any
 
 import click
 
+from harness.cli.options import OutPath, scale_option
 from harness.cli.sweep import (
     apply_options,
     check_controller,
@@ -38,9 +39,8 @@ from harness.cli.sweep import (
     search_magnitudes,
 )
 from harness.common.errors import HarnessError
-from harness.common.outputs import OutPath
 from harness.reproduce import paper
-from harness.reproduce.scales import default_out, resolve_scale, scale_option
+from harness.reproduce.scales import default_out, resolve_scale
 from harness.sweeps import ranges
 from harness.sweeps.orchestrate import SweepOptions
 
@@ -53,8 +53,8 @@ FIG6_FY_HZ = paper.TRAINING_FREQUENCY_HZ.value
 
 # Commands defined in other modules: name -> "module:attribute", imported on first use.
 LAZY_COMMANDS: dict[str, str] = {
-    "fig4b": "harness.reproduce.learning:fig4b",
-    "fig5": "harness.reproduce.learning:fig5",
+    "fig4b": "harness.cli.reproduce_learning:fig4b",
+    "fig5": "harness.cli.reproduce_learning:fig5",
 }
 
 
@@ -167,7 +167,7 @@ def reproduce_common(
     from harness.sweeps.store import check_target
 
     root, resuming = check_target(out, executor["resume"])  # again in run_sweep; here first
-    check_writable(root, "--resume" if resuming else "--out")
+    check_writable(root, "resume" if resuming else "out")
     if controllers is None:
         controllers = [kw.pop("controller")]
     controllers = with_decision_interval(controllers, kw.pop("decision_interval"))

@@ -16,8 +16,8 @@ from typing import Any
 
 import click
 
+from harness.cli.options import OutPath
 from harness.common.errors import HarnessError
-from harness.common.outputs import OutPath
 from harness.reproduce import paper
 from harness.sweeps import orchestrate, ranges
 from harness.sweeps.orchestrate import SweepOptions, SweepResult

@@ -7,8 +7,7 @@ from pathlib import Path
 import click
 
 from harness.cli.names import option_names
-from harness.cli.training_options import training_options
-from harness.common.outputs import OutPath
+from harness.cli.options import OutPath, training_options
 
 # The library's parameters and the options that set them (for the messages).
 DQN_OPTIONS = {
@@ -99,7 +98,7 @@ def dqn(
             bar.n = done
             bar.refresh()
 
-        check_writable(out, "--out")  # before hours of training, not after
+        check_writable(out, "out")  # before hours of training, not after
         try:
             result = train(run, progress)
         finally:
@@ -155,7 +154,7 @@ def sb3(
             bar.n = done
             bar.refresh()
 
-        check_writable(run.folder(), "--out")  # before the training, not after
+        check_writable(run.folder(), "out")  # before the training, not after
         try:
             result = train(run, progress)
         finally:

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from harness.common.errors import HarnessError
+from harness.common.errors import HarnessError, ParameterError
 from harness.logs.poses import WORLD_FRAME, quaternion_matrix
 from harness.logs.scene import MARKERS_TOPIC, ROBOT_TOPIC, TF_TOPIC
 
@@ -52,9 +52,9 @@ class Log:
 
 def check_out(out: Path) -> None:
     if out.suffix.lower() not in SUFFIXES:
-        raise HarnessError(f"--out {str(out)!r} must end in .gif or .mp4")
+        raise ParameterError("{out} {path!r} must end in .gif or .mp4", "out", path=str(out))
     if out.is_dir():
-        raise HarnessError(f"--out {str(out)!r} is a folder")
+        raise ParameterError("{out} {path!r} is a folder", "out", path=str(out))
 
 
 def read_log(path: Path) -> Log:
@@ -356,17 +356,21 @@ def render(
 ) -> tuple[Path, int]:
     """Render a trial log to ``out`` (.gif or .mp4); returns the path and the frame count."""
     check_out(out)
-    for name, value in (("--fps", fps), ("--speed", speed)):
+    for name, value in (("fps", fps), ("speed", speed)):
         if not (math.isfinite(value) and value > 0):
-            raise HarnessError(f"{name} = {value!r} must be a positive number")
+            raise ParameterError(
+                "{" + name + "} = {value!r} must be a positive number", name, value=value
+            )
     if not 100 <= size_px <= 2000:
-        raise HarnessError(f"--size = {size_px!r} must be within 100 and 2000 pixels")
+        raise ParameterError(
+            "{size_px} = {value!r} must be within 100 and 2000 pixels", "size_px", value=size_px
+        )
     mp4 = out.suffix.lower() == ".mp4"
     if mp4:
         from matplotlib.animation import FFMpegWriter
 
         if not FFMpegWriter.isAvailable():
-            raise HarnessError("--out .mp4 needs ffmpeg on the PATH; write a .gif instead")
+            raise ParameterError("{out} .mp4 needs ffmpeg on the PATH; write a .gif instead", "out")
     log = read_log(log_path)
     indices = frame_indices(log.times_ns, fps, speed)
     renderer = Renderer(log, size_px=size_px)

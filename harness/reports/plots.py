@@ -17,10 +17,10 @@ from matplotlib.colors import BoundaryNorm, ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch, Rectangle
 
+from harness.common.figures import save_png
 from harness.sweeps.cells import ISO_LEVELS
 from harness.trials.reward import STABLE_HALF_WIDTHS_M
 
-DPI = 120
 # Bands of the bandwidth map: below 60 %, 60-70, 70-80, 80-90, 90-100, exactly 100 %.
 BAND_EDGES = [0.0, 0.6, 0.7, 0.8, 0.9, 0.99999, 1.00001]
 BAND_COLOURS = ["#f0f0f0", "#fde0c5", "#facba6", "#f59e72", "#e9615a", "#b2182b"]
@@ -34,14 +34,6 @@ def _grid(cells: pd.DataFrame, column: str) -> tuple[np.ndarray, np.ndarray, np.
     table = table.sort_index().sort_index(axis=1)
     z = table.to_numpy(dtype=float)
     return table.columns.to_numpy(float), table.index.to_numpy(float), z
-
-
-def save_png(fig: Figure, path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}.tmp.png")
-    fig.savefig(tmp, dpi=DPI, bbox_inches="tight")
-    tmp.replace(path)
-    return path
 
 
 def bandwidth_map(cells: pd.DataFrame, path: Path, title: str = "") -> Path:

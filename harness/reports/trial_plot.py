@@ -21,8 +21,8 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from harness.common.errors import HarnessError
-from harness.reports.plots import save_png
+from harness.common.errors import HarnessError, ParameterError
+from harness.common.figures import save_png
 from harness.robot.nao import FSRS, STANDING_POSTURE
 from harness.trials.reward import STABLE_HALF_WIDTHS_M
 from harness.trials.trial import FALL_CAUSES
@@ -176,7 +176,7 @@ def plot_folder(folder: Path, out: Path | None = None) -> Path:
         raise HarnessError(f"{str(folder)!r} has no timeseries.csv")
     out = out if out is not None else folder / "trial.png"
     if out.suffix.lower() != ".png":
-        raise HarnessError(f"--out {str(out)!r} must end in .png")
+        raise ParameterError("{out} {path!r} must end in .png", "out", path=str(out))
     try:
         frame = pd.read_csv(series)
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:

@@ -1,6 +1,6 @@
-"""``harness reproduce fig4b`` and ``fig5``: learning curves over seeds (paper, Figs. 4b, 5c).
+"""Learning curves over seeds (paper, Figs. 4b, 5c; ``harness reproduce fig4b`` and ``fig5``).
 
-* **fig4b**: HGP + DQN(λ) for λ ∈ {0, 0.6, 0.8}, each over ``--seeds`` training seeds; the
+* **fig4b**: HGP + DQN(λ) for λ ∈ {0, 0.6, 0.8}, each over ``seeds`` training seeds; the
   mean true CoP error per episode with the band from the best to the worst seed.
 * **fig5**: the hybrid (HGP + DQN(λ), λ = 0.6) against DQN(λ) alone (all 121 actions) and
   HGP only (the ``hgp`` controller, which does not learn: its curve is what the table alone
@@ -9,7 +9,7 @@
 Every training run is an ordinary ``harness train dqn`` run (:func:`controller.dqn_train.
 train_dqn`) in ``OUT/runs/<method>-lam<λ>-seed<N>/``; a run already there is continued, not redone,
 so an interrupted figure resumes where it stopped. Runs are independent and go to
-``--workers`` processes. ``OUT/<figure>.csv`` holds every episode of every run
+``workers`` processes. ``OUT/<figure>.csv`` holds every episode of every run
 (``label, lam, use_hgp, seed, episode, return, steps, end_time_s, success,
 cop_err_true_mean_m, cop_err_filtered_mean_m``), ``OUT/<figure>.png`` the curves.
 """
@@ -26,15 +26,13 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-import click
 import pandas as pd
 
 from controller.dqn_train import CURVE_COLUMNS
 from harness.common.cpus import local_cpus, pin_process
-from harness.common.errors import HarnessError
+from harness.common.errors import HarnessError, ParameterError
 from harness.common.io import write_csv_atomic, write_json_atomic
-from harness.common.outputs import OutPath
-from harness.reproduce.scales import default_out, resolve_scale, scale_option
+from harness.reproduce.scales import resolve_scale
 
 # A training curve's columns (controller.dqn_train) that HGP only has too, after the run's keys.
 COLUMNS = (
@@ -191,108 +189,69 @@ def _pin_worker(cpus: Any) -> None:
         pin_process(cpus.get(timeout=1.0))
 
 
-def _checked(scale_name: str, seeds: int | None, seed: int, episodes: int | None, workers: int):
-    if seeds is not None and seeds < 1:
-        raise HarnessError(f"--seeds {seeds!r} must be >= 1")
-    if episodes is not None and episodes < 1:
-        raise HarnessError(f"--episodes {episodes!r} must be >= 1")
-    if seed < 0:
-        raise HarnessError(f"--seed {seed!r} must be >= 0")
-    if workers < 1:
-        raise HarnessError(f"--workers {workers!r} must be >= 1")
-    return resolve_scale(scale_name, SCALES, seeds=seeds, episodes=episodes)
+def learning_sizes(
+    scale: str, seeds: int | None = None, episodes: int | None = None
+) -> LearningScale:
+    """The sizes of ``scale`` (``quick`` or ``paper``) with ``seeds`` and ``episodes`` put in
+    where given (checked)."""
+    for name, value in (("seeds", seeds), ("episodes", episodes)):
+        if value is not None and value < 1:
+            raise ParameterError("{" + name + "} {value!r} must be >= 1", name, value=value)
+    return resolve_scale(scale, SCALES, seeds=seeds, episodes=episodes)
 
 
-def _check_out(out: Path) -> None:
+def check_run_settings(seed: int, workers: int, out: Path) -> None:
+    """The first seed, the process count and the output folder, before any run starts; a
+    missing or corrupt HGP table fails here too."""
+    from controller.hgp import load_table, table_path
     from harness.common.outputs import check_writable
 
+    if seed < 0:
+        raise ParameterError("{seed} {value!r} must be >= 0", "seed", value=seed)
+    if workers < 1:
+        raise ParameterError("{workers} {value!r} must be >= 1", "workers", value=workers)
     if out.exists() and not out.is_dir():
-        raise HarnessError(f"--out {str(out)!r} exists and is not a folder")
-    check_writable(out, "--out")
+        raise ParameterError("{out} {path!r} exists and is not a folder", "out", path=str(out))
+    check_writable(out, "out")
+    load_table(table_path())
 
 
-def _options(name: str):
-    def decorate(f):
-        for option in reversed(
-            [
-                scale_option,
-                click.option("--seeds", type=int, default=None,
-                             help="Training seeds per curve (default: the scale's)."),
-                click.option("--seed", type=int, default=0, show_default=True,
-                             help="First seed."),
-                click.option("--episodes", type=int, default=None,
-                             help="Episodes per run (default: the scale's)."),
-                click.option("--workers", type=int, default=2, show_default=True,
-                             help="Runs in parallel (processes)."),
-                click.option("--out", type=OutPath(path_type=Path),
-                             default=default_out(name), show_default=True,
-                             help="Folder for the runs, the CSV and the PNG."),
-            ]
-        ):  # fmt: skip
-            f = option(f)
-        return f
-
-    return decorate
-
-
-@click.command("fig4b")
-@_options("fig4b")
-@click.option("--lambdas", default="0,0.6,0.8", show_default=True, help="Comma-separated λ values.")
-def fig4b(
-    scale: str, seeds: int | None, seed: int, episodes: int | None, workers: int, out: Path,
-    lambdas: str,
-) -> None:  # fmt: skip
-    """Learning curves of HGP + DQN(λ) for several λ over seeds (paper, Fig. 4b)."""
-    sizes = _checked(scale, seeds, seed, episodes, workers)
-    lams = _lambdas(lambdas)
-    _check_out(out)
-    _check_table()
-    runs = [
+def fig4b_runs(lambdas: list[float], seeds: int, seed: int = 0) -> list[Run]:
+    """Fig. 4b: the hybrid for each λ, over ``seeds`` training seeds from ``seed``."""
+    return [
         Run(HYBRID + f", λ = {lam:g}", lam, True, True, s)
-        for lam in lams
-        for s in range(seed, seed + sizes.seeds)
+        for lam in check_lambdas(lambdas)
+        for s in range(seed, seed + seeds)
     ]
-    click.echo(f"{run_figure('fig4b', runs, sizes, out, workers)}: {len(runs)} runs")
 
 
-@click.command("fig5")
-@_options("fig5")
-@click.option("--lambda", "lam", type=float, default=0.6, show_default=True, help="λ.")
-def fig5(
-    scale: str, seeds: int | None, seed: int, episodes: int | None, workers: int, out: Path,
-    lam: float,
-) -> None:  # fmt: skip
-    """Hybrid against DQN(λ) alone and HGP only, over seeds (paper, Fig. 5c)."""
-    sizes = _checked(scale, seeds, seed, episodes, workers)
-    _lambdas(str(lam))
-    _check_out(out)
-    _check_table()
+def fig5_runs(lam: float, seeds: int, seed: int = 0) -> list[Run]:
+    """Fig. 5c: the hybrid, DQN(λ) alone and HGP only, over ``seeds`` seeds from ``seed``."""
+    (lam,) = check_lambdas([lam])
     methods = ((HYBRID, True, True), (DQN_ALONE, False, True), (HGP_ONLY, True, False))
-    runs = [
+    return [
         Run(label, lam, use_hgp, learns, s)
         for label, use_hgp, learns in methods
-        for s in range(seed, seed + sizes.seeds)
+        for s in range(seed, seed + seeds)
     ]
-    click.echo(f"{run_figure('fig5', runs, sizes, out, workers)}: {len(runs)} runs")
 
 
-def _lambdas(text: str) -> list[float]:
-    values = []
-    for part in text.split(","):
-        try:
-            value = float(part)
-        except ValueError:
-            raise HarnessError(f"λ {part.strip()!r} is not a number") from None
+def check_lambdas(values: list[float]) -> list[float]:
+    for value in values:
         if not 0.0 <= value <= 1.0:
             raise HarnessError(f"lambda = {value:g} must be within [0, 1]")
-        values.append(value)
-    return values
+    return [float(v) for v in values]
 
 
-def _check_table() -> None:
-    from controller.hgp import load_table, table_path
-
-    load_table(table_path())  # a missing or corrupt table fails before any run starts
-
-
-__all__ = ["COLUMNS", "SCALES", "LearningScale", "Run", "fig4b", "fig5", "run_figure"]
+__all__ = [
+    "COLUMNS",
+    "SCALES",
+    "LearningScale",
+    "Run",
+    "check_lambdas",
+    "check_run_settings",
+    "fig4b_runs",
+    "fig5_runs",
+    "learning_sizes",
+    "run_figure",
+]

@@ -15,7 +15,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 from matplotlib.ticker import MaxNLocator
 
-from harness.reports.plots import save_png
+from harness.common.figures import save_png
 from harness.reproduce import paper
 
 # The paper's stable region, in this frame: lateral y ± 0.010 m, fore-aft x ± 0.005 m.

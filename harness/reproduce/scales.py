@@ -1,4 +1,4 @@
-"""The sizes of an experiment: ``--scale quick|paper`` and where its results go by default.
+"""The sizes of an experiment (``quick`` or ``paper``) and where its results go by default.
 
 Every experiment of ``harness reproduce`` has presets (a dataclass per scale: grids, seeds,
 episodes); :func:`resolve_scale` picks one and applies what the user gave.
@@ -7,29 +7,16 @@ episodes); :func:`resolve_scale` picks one and applies what the user gave.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
-import click
-
-from harness.common.errors import HarnessError
+from harness.common.errors import ParameterError
 
 SCALES = ("quick", "paper")
 RESULTS = Path("results/reproduce")
 
 Preset = TypeVar("Preset")
-
-
-def scale_option(f: Callable) -> Callable:
-    """``--scale quick|paper`` (default quick); turn it into sizes with :func:`resolve_scale`."""
-    return click.option(
-        "--scale",
-        type=click.Choice(SCALES),
-        default="quick",
-        show_default=True,
-        help="quick: coarse and small (minutes on 2 cores); paper: the paper's sizes.",
-    )(f)
 
 
 def resolve_scale(scale: str, presets: Mapping[str, Preset], **overrides: Any) -> Preset:
@@ -39,7 +26,12 @@ def resolve_scale(scale: str, presets: Mapping[str, Preset], **overrides: Any) -
     user gives wins and everything else comes from the scale.
     """
     if scale not in presets:
-        raise HarnessError(f"--scale {scale!r} is not one of: {', '.join(presets)}")
+        raise ParameterError(
+            "{scale} {value!r} is not one of: {allowed}",
+            "scale",
+            value=scale,
+            allowed=", ".join(presets),
+        )
     given = {name: value for name, value in overrides.items() if value is not None}
     return dataclasses.replace(presets[scale], **given)  # type: ignore[type-var]
 

@@ -8,7 +8,6 @@ projection and the static tipping angles.
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 from pathlib import Path
@@ -16,6 +15,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from harness.common.figures import figure_script, save_png
 from harness.robot.nao import FSRS
 
 if TYPE_CHECKING:
@@ -180,19 +180,9 @@ def draw(geo: PlantGeometry | None = None, path: str | Path | None = None) -> Fi
     top.grid(alpha=0.3)
     fig.tight_layout()
     if path is not None:
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(path, dpi=130)
+        save_png(fig, path, dpi=130, tight=False)
     return fig
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description="draw the plant model")
-    parser.add_argument("out", nargs="?", default="docs/img/model.png", help="PNG file")
-    args = parser.parse_args(argv)
-    draw(path=args.out)
-    print(f"wrote {args.out}")
-    return 0
-
-
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(figure_script(draw, "draw the plant model", "docs/img/model.png"))

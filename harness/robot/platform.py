@@ -27,9 +27,7 @@ from harness.robot.profiles import (
     Profile,
     RampProfile,
     SinusoidProfile,
-    check_angle,
-    check_finite_value,
-    check_frequency,
+    check_sinusoid_keyword,
 )
 
 SINUSOID_PARAMETERS: tuple[PortInfo, ...] = (
@@ -73,7 +71,7 @@ class PlatformComponent(Component):
             if port not in self.vr or self.port(port).causality.value != "parameter":
                 known = ", ".join([p.name for p in SINUSOID_PARAMETERS] + list(_DEGREE_KWARGS))
                 raise HarnessError(f"platform parameter {key!r} is unknown; known: {known}")
-            x = _check_keyword(key, value)
+            x = check_sinusoid_keyword(key, value)
             self.set_value(port, math.radians(x) if key in _DEGREE_KWARGS else x)
         self._profile_given = profile
         self.profile: Profile = profile if profile is not None else self._sinusoid()
@@ -84,20 +82,20 @@ class PlatformComponent(Component):
     @classmethod
     def sinusoid(
         cls,
-        mx_deg: float = 0.0,
         fx: float = 0.0,
-        my_deg: float = 0.0,
         fy: float = 0.0,
+        mx_deg: float = 0.0,
+        my_deg: float = 0.0,
         phase_x_deg: float = 0.0,
         phase_y_deg: float = 0.0,
         name: str = "platform",
     ) -> PlatformComponent:
         return cls(
             name,
-            mx_deg=mx_deg,
             fx=fx,
-            my_deg=my_deg,
             fy=fy,
+            mx_deg=mx_deg,
+            my_deg=my_deg,
             phase_x_deg=phase_x_deg,
             phase_y_deg=phase_y_deg,
         )
@@ -161,27 +159,3 @@ class PlatformComponent(Component):
     def profile_end(self) -> float | None:
         """Last time of a tabulated profile (the platform holds still after it), else None."""
         return self.profile.t1 if isinstance(self.profile, CsvProfile) else None
-
-
-def _check_keyword(key: str, value: float) -> float:
-    """Validate a constructor keyword in the unit it was given in (so that the message names
-    exactly the value the caller wrote)."""
-    names = {
-        "mx_rad": "roll magnitude",
-        "my_rad": "pitch magnitude",
-        "mx_deg": "roll magnitude",
-        "my_deg": "pitch magnitude",
-        "fx": "roll frequency",
-        "fy": "pitch frequency",
-        "phase_x": "roll phase",
-        "phase_y": "pitch phase",
-        "phase_x_deg": "roll phase",
-        "phase_y_deg": "pitch phase",
-    }
-    label = f"{names[key]} {key}"
-    if key in ("fx", "fy"):
-        return check_frequency(label, value)
-    unit = "deg" if key.endswith("_deg") else "rad"
-    if key.startswith("phase"):
-        return check_finite_value(label, value, unit)
-    return check_angle(label, value, unit)

@@ -70,6 +70,30 @@ def check_frequency(name: str, value: float) -> float:
     return x
 
 
+def check_sinusoid_keyword(key: str, value: float) -> float:
+    """Validate a sinusoid setting (``fx``, ``mx_rad``, ``mx_deg``, ``phase_x_deg``, ...) in the
+    unit it was given in, so that the message names exactly the value the caller wrote."""
+    names = {
+        "mx_rad": "roll magnitude",
+        "my_rad": "pitch magnitude",
+        "mx_deg": "roll magnitude",
+        "my_deg": "pitch magnitude",
+        "fx": "roll frequency",
+        "fy": "pitch frequency",
+        "phase_x": "roll phase",
+        "phase_y": "pitch phase",
+        "phase_x_deg": "roll phase",
+        "phase_y_deg": "pitch phase",
+    }
+    label = f"{names[key]} {key}"
+    if key in ("fx", "fy"):
+        return check_frequency(label, value)
+    unit = "deg" if key.endswith("_deg") else "rad"
+    if key.startswith("phase"):
+        return check_finite_value(label, value, unit)
+    return check_angle(label, value, unit)
+
+
 @dataclass(frozen=True)
 class SinusoidProfile(Profile):
     """roll = mx_rad sin(2π fx t + phase_x), pitch = my_rad sin(2π fy t + phase_y); f in Hz."""
@@ -99,15 +123,16 @@ class SinusoidProfile(Profile):
         phase_x_deg: float = 0.0,
         phase_y_deg: float = 0.0,
     ) -> SinusoidProfile:
-        check_angle("roll magnitude mx_deg", mx_deg, "deg")
-        check_angle("pitch magnitude my_deg", my_deg, "deg")
+        given = {"mx_deg": mx_deg, "my_deg": my_deg, "phase_x_deg": phase_x_deg,
+                 "phase_y_deg": phase_y_deg}  # fmt: skip
+        rad = {key: math.radians(check_sinusoid_keyword(key, v)) for key, v in given.items()}
         return cls(
             fx=fx,
             fy=fy,
-            mx_rad=math.radians(mx_deg),
-            my_rad=math.radians(my_deg),
-            phase_x=math.radians(_finite("roll phase phase_x_deg", phase_x_deg, "deg")),
-            phase_y=math.radians(_finite("pitch phase phase_y_deg", phase_y_deg, "deg")),
+            mx_rad=rad["mx_deg"],
+            my_rad=rad["my_deg"],
+            phase_x=rad["phase_x_deg"],
+            phase_y=rad["phase_y_deg"],
         )
 
     def at(self, t: float) -> tuple[float, float, float, float]:

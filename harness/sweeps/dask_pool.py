@@ -10,7 +10,7 @@ from typing import Any
 from distributed.diagnostics.plugin import WorkerPlugin
 
 from harness.common.cpus import local_cpus, pin_process
-from harness.common.errors import HarnessError
+from harness.common.errors import ParameterError
 from harness.sweeps.executor import MAX_ATTEMPTS, Executor, lost_outcome
 from harness.sweeps.specs import TrialSpec
 from harness.sweeps.worker import Outcome, WorkOptions, error_row, run_spec
@@ -71,9 +71,10 @@ class DaskExecutor(Executor):
                 self.client = Client(self.address, timeout=f"{self.timeout_s}s")
             except (OSError, TimeoutError, ValueError) as exc:
                 first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-                raise HarnessError(
-                    f"--scheduler {self.address!r}: cannot reach the Dask scheduler ({first})"
-                ) from None
+                raise ParameterError(
+                    "{scheduler} {address!r}: cannot reach the Dask scheduler ({reason})",
+                    "scheduler", address=self.address, reason=first,
+                ) from None  # fmt: skip
             self.workers = len(self.client.scheduler_info().get("workers", {})) or self.workers
             return
         settings = {

@@ -8,7 +8,7 @@ executor are :mod:`harness.sweeps.executor`, the process executor
 from __future__ import annotations
 
 from harness.common.cpus import cpu_count
-from harness.common.errors import HarnessError
+from harness.common.errors import ParameterError
 from harness.sweeps.executor import Executor, SerialExecutor
 from harness.sweeps.worker import WorkOptions
 
@@ -24,11 +24,14 @@ def make_executor(
 ) -> Executor:
     """The executor a sweep command asked for (checked, not started)."""
     if name not in EXECUTORS:
-        raise HarnessError(f"--executor {name!r} is not known; use one of: {', '.join(EXECUTORS)}")
+        raise ParameterError(
+            "{executor} {value!r} is not known; use one of: {allowed}", "executor",
+            value=name, allowed=", ".join(EXECUTORS),
+        )  # fmt: skip
     if workers is not None and workers < 1:
-        raise HarnessError(f"--workers {workers} must be >= 1")
+        raise ParameterError("{workers} {value} must be >= 1", "workers", value=workers)
     if scheduler is not None and name != "dask":
-        raise HarnessError("--scheduler needs --executor dask")
+        raise ParameterError("{scheduler} needs {executor} dask", "scheduler", "executor")
     n = workers or cpu_count()
     if name == "serial":
         return SerialExecutor(options)

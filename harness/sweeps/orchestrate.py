@@ -170,7 +170,7 @@ def run_sweep(
 
     config = {**options.config(), **config}
     root, resuming = check_target(options.out, options.resume)
-    check_writable(root, "--resume" if resuming else "--out")
+    check_writable(root, "resume" if resuming else "out")
     if resuming:
         check_resumable(root, command, config)
     work = WorkOptions(log_trials=options.log_trials, cop_samples=cop_samples)

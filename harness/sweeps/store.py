@@ -28,7 +28,7 @@ from typing import Any
 
 import pandas as pd
 
-from harness.common.errors import HarnessError
+from harness.common.errors import HarnessError, ParameterError
 from harness.common.io import write_csv_atomic, write_json_atomic
 from harness.sweeps.worker import FORMER_SAMPLE_NAMES, SAMPLE_COLUMNS, TRIAL_COLUMNS
 
@@ -99,20 +99,26 @@ def normalized(config: Mapping[str, Any]) -> dict[str, Any]:
 def check_target(out: Path | None, resume: Path | None) -> tuple[Path, bool]:
     """The folder to write and whether it is a resume; refuses before anything is written."""
     if out is not None and resume is not None and out.resolve() != resume.resolve():
-        raise HarnessError(f"--out {str(out)!r} and --resume {str(resume)!r} name two folders")
+        raise ParameterError(
+            "{out} {out_path!r} and {resume} {path!r} name two folders", "out", "resume",
+            out_path=str(out), path=str(resume),
+        )  # fmt: skip
     if resume is not None:
         if not (resume / MANIFEST).is_file():
-            raise HarnessError(f"--resume {str(resume)!r} has no {MANIFEST}; it is not a sweep")
+            raise ParameterError(
+                "{resume} {path!r} has no {manifest}; it is not a sweep", "resume",
+                path=str(resume), manifest=MANIFEST,
+            )  # fmt: skip
         return resume, True
     if out is None:
-        raise HarnessError("give --out DIR (a new folder) or --resume DIR")
+        raise ParameterError("give {out} DIR (a new folder) or {resume} DIR", "out", "resume")
     if out.exists() and not out.is_dir():
-        raise HarnessError(f"--out {str(out)!r} exists and is not a folder")
+        raise ParameterError("{out} {path!r} exists and is not a folder", "out", path=str(out))
     if out.is_dir() and any(out.iterdir()):
-        raise HarnessError(
-            f"--out {str(out)!r} is not empty; use --resume {str(out)!r} to continue that "
-            "sweep or choose a new folder"
-        )
+        raise ParameterError(
+            "{out} {path!r} is not empty; use {resume} {path!r} to continue that sweep or "
+            "choose a new folder", "out", "resume", path=str(out),
+        )  # fmt: skip
     return out, False
 
 
@@ -127,17 +133,19 @@ def check_resumable(root: Path, command: str, config: Mapping[str, Any]) -> dict
     """The manifest of ``root`` if it was written by this very command and config."""
     manifest = read_manifest(root)
     if manifest.get("command") != command:
-        raise HarnessError(
-            f"--resume {str(root)!r} holds a {manifest.get('command')!r} sweep, not {command!r}"
-        )
+        raise ParameterError(
+            "{resume} {path!r} holds a {old!r} sweep, not {new!r}", "resume",
+            path=str(root), old=manifest.get("command"), new=command,
+        )  # fmt: skip
     old = manifest.get("config", {})
     new = normalized(config)
     for key in sorted(set(old) | set(new)):
         if old.get(key) != new.get(key):
-            raise HarnessError(
-                f"--resume {str(root)!r} was run with {key} = {old.get(key)!r}, this command "
-                f"has {new.get(key)!r}; repeat the original options"
-            )
+            raise ParameterError(
+                "{resume} {path!r} was run with {key} = {old!r}, this command has {new!r}; "
+                "repeat the original options", "resume",
+                path=str(root), key=key, old=old.get(key), new=new.get(key),
+            )  # fmt: skip
     return manifest
 
 

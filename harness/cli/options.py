@@ -1,4 +1,5 @@
-"""The options every ``harness train`` command shares: the preset, the seed, the folder."""
+"""Options that several commands share: a path that cannot be empty, the training preset,
+seed and folder of ``harness train``, and the ``--scale`` of ``harness reproduce``."""
 
 from __future__ import annotations
 
@@ -8,9 +9,31 @@ from typing import Any, TypeVar
 
 import click
 
-from harness.common.outputs import OutPath
+from harness.reproduce.scales import SCALES
 
 F = TypeVar("F", bound=Callable[..., Any])
+
+
+class OutPath(click.Path):
+    """A path option that refuses an empty value: ``Path("")`` would be the current folder,
+    and ``--out=`` would silently write there."""
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:
+        if isinstance(value, str) and not value.strip():
+            self.fail("is empty; give a path", param, ctx)
+        return super().convert(value, param, ctx)
+
+
+def scale_option(f: F) -> F:
+    """``--scale quick|paper`` (default quick); the experiment turns it into sizes with
+    :func:`harness.reproduce.scales.resolve_scale`."""
+    return click.option(
+        "--scale",
+        type=click.Choice(SCALES),
+        default="quick",
+        show_default=True,
+        help="quick: coarse and small (minutes on 2 cores); paper: the paper's sizes.",
+    )(f)
 
 
 def _former_profile_name(ctx: click.Context, _param: click.Parameter, value: str | None) -> None:
