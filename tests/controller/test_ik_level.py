@@ -19,9 +19,20 @@ from plant_driver import TiltRamp, drive, smoothstep
 
 from controller.ik import LIMITS, IKFamily
 from controller.ik import ik_targets as any_ik_targets
-from controller.ik_level import LEG, OFFSET_LIMITS, correction, exact_correction, link_poses
+from controller.ik_level import (
+    LEG,
+    OFFSET_LIMITS,
+    SERVO_STIFFNESS,
+    correction,
+    exact_correction,
+    feedforward,
+    level_posture,
+    link_poses,
+    static_loads,
+)
 from harness.robot.geometry import ARMS_DOWN
 from harness.robot.initial import platform_rotation
+from harness.robot.model import PlantSettings
 from harness.robot.nao import JOINTS, STANDING_POSTURE
 from harness.robot.plant import PlantComponent
 from harness.robot.urdf import load_urdf
@@ -31,6 +42,12 @@ URDF = load_urdf()
 
 def ik_targets(o_p: float, o_r: float) -> dict[str, float]:
     return any_ik_targets(o_p, o_r, IKFamily.LEVEL)
+
+
+def posture(o_p: float, o_r: float) -> dict[str, float]:
+    """The geometric posture of an offset: the targets less the servo feedforward, what the
+    loaded servos stand at."""
+    return level_posture(o_p, o_r)
 
 
 # offsets over the whole box, corners and the corrected corner regions included
@@ -59,6 +76,7 @@ def angle_between(R: np.ndarray) -> float:
 
 def test_zero_offset_is_the_standing_posture() -> None:
     assert ik_targets(0.0, 0.0) == STANDING_POSTURE
+    assert posture(0.0, 0.0) == STANDING_POSTURE
     # and the solver itself reproduces it: a tiny offset is next to it
     tiny = ik_targets(1e-9, -1e-9)
     assert max(abs(tiny[j] - STANDING_POSTURE[j]) for j in JOINTS) < 1e-7
@@ -67,7 +85,7 @@ def test_zero_offset_is_the_standing_posture() -> None:
 @pytest.mark.parametrize(("o_p", "o_r"), GRID)
 def test_the_loop_closes_with_both_soles_flat_where_they_stand(o_p: float, o_r: float) -> None:
     targets = ik_targets(o_p, o_r)
-    soles = sole_poses(targets)
+    soles = sole_poses(posture(o_p, o_r))
     standing = sole_poses(STANDING_POSTURE)
     # both soles in the same orientation relative to the pelvis (flat on one platform) ...
     assert angle_between(soles["L"][0].T @ soles["R"][0]) < 1e-9
@@ -75,8 +93,10 @@ def test_the_loop_closes_with_both_soles_flat_where_they_stand(o_p: float, o_r: 
     gap = soles["L"][0].T @ (soles["R"][1] - soles["L"][1])
     gap0 = standing["L"][0].T @ (standing["R"][1] - standing["L"][1])
     np.testing.assert_allclose(gap, gap0, atol=1e-9)
+    # the targets (posture plus feedforward) and the posture both within the limits
     for joint, (lo, hi) in LIMITS.items():
         assert lo <= targets[joint] <= hi, joint
+        assert lo <= posture(o_p, o_r)[joint] <= hi, joint
 
 
 @pytest.mark.parametrize(
@@ -88,7 +108,7 @@ def test_the_ik_of_a_tilt_keeps_the_pelvis_upright_and_the_upper_body_above_the_
 ) -> None:
     o_p, o_r = math.radians(pitch_deg), math.radians(roll_deg)
     assert correction(o_p, o_r) == (1.0, 0.0)  # no limit in the way here
-    R, p = torso_in_platform(ik_targets(o_p, o_r))
+    R, p = torso_in_platform(posture(o_p, o_r))
     world = platform_rotation(o_r, o_p) @ R
     # the pelvis (rigid with the torso) is upright in the world: level in roll and pitch
     assert abs(world[2, 2] - 1.0) < 1e-12
@@ -104,6 +124,23 @@ def test_the_ik_of_a_tilt_keeps_the_pelvis_upright_and_the_upper_body_above_the_
         assert abs(com[0] - standing[0]) < 1e-9
     else:
         assert abs(com[0] - standing[0]) < 0.015
+
+
+def test_the_targets_are_the_posture_plus_a_feedforward_the_servos_carry() -> None:
+    # the feedforward assumes the plant's own servo gain
+    assert PlantSettings().servo_stiffness == SERVO_STIFFNESS
+    urdf_effort = {j: URDF.joint(j).effort for j in JOINTS}
+    standing = static_loads(np.array([[STANDING_POSTURE[j] for j in JOINTS]]), *np.zeros((2, 1)))
+    for o_p, o_r in GRID:
+        targets, angles = ik_targets(o_p, o_r), posture(o_p, o_r)
+        ff = dict(zip(JOINTS, feedforward(o_p, o_r), strict=True))
+        for joint, (lo, hi) in LIMITS.items():
+            expected = min(max(angles[joint] + ff[joint], lo), hi)
+            assert abs(targets[joint] - expected) < 1e-12, joint
+        # the load it stands for is within every servo's torque limit (no saturated servo)
+        loads = standing[0] - SERVO_STIFFNESS * np.array([ff[j] for j in JOINTS])
+        for k, joint in enumerate(JOINTS):
+            assert abs(loads[k]) < urdf_effort[joint], joint
 
 
 def test_the_correction_is_exact_on_its_grid_and_continuous_between() -> None:
@@ -195,16 +232,11 @@ def test_the_robot_stands_5_s_at_the_ik_of_a_steep_platform(stand_on, roll_deg, 
     assert r["sole_tilt"] < math.radians(1.0), math.degrees(r["sole_tilt"])
 
 
-# Soles flat within 0.5°: holds for pitch and for roll up to 30°; at 32° of roll and on both
-# axes the centre of pressure sits within 7-14 mm of the downhill foot's outer edge (the
-# parallel legs that a pitched trunk needs put the COM there), the uphill foot carries
-# almost nothing and the servos' deflection under the load tilts the soles 0.56-0.77°.
-FLAT_CASES = [
-    pytest.param(*case, marks=pytest.mark.xfail(strict=True, reason="sole tilt 0.56-0.77°"))
-    if case in {(32, 0), (-32, 0), (30, 30), (30, -30), (-30, 30), (-30, -30)}
-    else case
-    for case in STEEP
-]
+# Soles flat within 0.5°, in every case. At 32° of roll and on both axes the COM projects
+# 7-14 mm inside the downhill foot's outer edge: that foot carries the weight and the uphill
+# one almost nothing, so without the servo feedforward the legs' unequal deflections tilted
+# the soles 0.56-0.77°; with it they stand at the posture.
+FLAT_CASES = STEEP
 
 
 @pytest.mark.slow
