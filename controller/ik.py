@@ -14,7 +14,9 @@ of two families (the controllers' parameter ``ik``):
 * ``LEVEL`` (1): the paper's Eq. 1 completed for the closed double-support loop
   (:mod:`controller.ik_level`): o is the tilt the posture compensates, the pelvis stays
   upright on it, the uphill leg shortens through its knee and hip pitch, both ankle rolls
-  equal both hip rolls. The robot stands at roll ±32°, pitch ±38° and (±30°, ±30°) with it,
+  equal both hip rolls, and a feedforward of the static joint loads over the servo
+  stiffness puts the loaded servos at that posture. The robot stands at roll ±32°, pitch
+  ±38° and (±30°, ±30°) with it, soles flat within 0.5°,
   and ``ankle-pd`` stands at Table 1's ±30°; but around zero roll the uphill knee must bend
   7 rad per rad of roll, and at platform frequencies above about 0.06 Hz ``ankle-pd`` falls
   with it where it stands with ``PARALLEL`` (``docs/decisions.md``).

@@ -37,6 +37,14 @@ to the left, as before, and a balance controller's offset follows the platform's
    is shortened toward zero to the last one a lean still makes feasible. This correction
    is computed exactly on a 1° grid of offsets and interpolated (:func:`correction`),
    so that the targets are continuous in o: a controller never sees a jump.
+4. *Servo feedforward.* The plant's servos are springs (SERVO_STIFFNESS): a loaded joint
+   stands short of its target by load/stiffness. Tilted far in roll the COM projects beyond
+   the downhill foot's centre, that foot carries the weight and the uphill one nothing, and
+   the legs' unequal deflections tilt the unloaded sole (0.56°–0.77° at 32° of roll and on
+   both axes). The targets are therefore the posture plus −(static load − standing load) /
+   stiffness per joint (:func:`static_loads`, on the correction's grid, interpolated): the
+   servos then stand at the posture itself, and the zero offset is still the standing
+   posture. :func:`level_posture` is the posture, :func:`level_targets` the targets.
 
 Everything comes from the URDF the plant is built from (:mod:`harness.robot.geometry`); the
 zero offset gives the standing posture exactly.

@@ -2,8 +2,9 @@
 loop, limits, continuity, and in the plant: the robot stands on steep platforms at the IK of
 their angle.
 
-Geometry is checked by forward kinematics of the URDF (both soles in one plane at their
-standing places, the pelvis upright for the compensated tilt); the plant test ramps the
+Geometry is checked on the posture by forward kinematics of the URDF (both soles in one
+plane at their standing places, the pelvis upright for the compensated tilt); the targets
+are the posture plus the servo feedforward, within the limits; the plant test ramps the
 platform and the IK of its angle together, holds 5 s, and reads the soles, the pelvis and
 the contact forces from the plant's own state.
 """
