@@ -16,8 +16,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from controller.ik import IKFamily, ik_targets
-from controller.ik_level import LEG, correction, link_poses
+from controller.ik_level import LEG, correction, level_posture, link_poses
 from harness.robot.initial import platform_rotation
 
 if TYPE_CHECKING:
@@ -40,7 +39,8 @@ def draw(path: str | Path | None = None) -> Figure:
     for ax, (title, roll_deg, pitch_deg, axis) in zip(axes, CASES, strict=True):
         roll, pitch = math.radians(roll_deg), math.radians(pitch_deg)
         R = platform_rotation(roll, pitch)
-        targets = ik_targets(pitch, roll, IKFamily.LEVEL)
+        # the posture (what the loaded servos stand at), not the targets with their feedforward
+        targets = level_posture(pitch, roll)
         poses = link_poses(targets)
 
         def world(p: np.ndarray, R: np.ndarray = R, axis: int = axis) -> tuple[float, float]:
