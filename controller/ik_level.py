@@ -37,6 +37,10 @@ to the left, as before, and a balance controller's offset follows the platform's
    is shortened toward zero to the last one a lean still makes feasible. This correction
    is computed exactly on a 1° grid of offsets and interpolated (:func:`correction`),
    so that the targets are continuous in o: a controller never sees a jump.
+4. *Servo feedforward* (:mod:`controller.ik_servo`): the targets add each joint's static
+   load change over the servo stiffness, so that the loaded servos stand at the posture.
+   :func:`level_posture` here is the posture, :func:`controller.ik_servo.level_targets`
+   the targets.
 
 Everything comes from the URDF the plant is built from (:mod:`harness.robot.geometry`); the
 zero offset gives the standing posture exactly.
@@ -51,6 +55,7 @@ from typing import Any
 
 import numpy as np
 
+from harness.robot.geometry import ARMS_DOWN
 from harness.robot.nao import JOINTS, STANDING_POSTURE
 from harness.robot.urdf import load_urdf, target_limits
 
@@ -231,15 +236,15 @@ def posture(phi: Any, beta: Any, lean: Any = 0.0, xp: _Backend = FLOATS) -> tupl
 
 
 LIMITS = target_limits()
-_LOWER = tuple(LIMITS[j][0] for j in JOINTS)
-_UPPER_LIMIT = tuple(LIMITS[j][1] for j in JOINTS)
+LOWER_LIMITS = tuple(LIMITS[j][0] for j in JOINTS)
+UPPER_LIMITS = tuple(LIMITS[j][1] for j in JOINTS)
 
 
 def limit_margin(angles: tuple, xp: _Backend = FLOATS) -> Any:
     """Smallest distance (rad) of the joint angles (JOINTS order) inside their limits;
     negative outside."""
     out = None
-    for q, lo, hi in zip(angles, _LOWER, _UPPER_LIMIT, strict=True):
+    for q, lo, hi in zip(angles, LOWER_LIMITS, UPPER_LIMITS, strict=True):
         m = xp.minimum(q - lo, hi - q)
         out = m if out is None else xp.minimum(out, m)
     return out
@@ -330,7 +335,7 @@ OFFSET_LIMITS = np.array(  # of this family
 
 
 GRID_STEP = math.radians(1.0)  # rad, spacing of the grid on which step 3 is interpolated
-_GRID_FIRST = [int(v) for v in np.floor(OFFSET_LIMITS[:, 0] / GRID_STEP)]  # its corner's index
+GRID_FIRST = [int(v) for v in np.floor(OFFSET_LIMITS[:, 0] / GRID_STEP)]  # its corner's index
 _grid: tuple[list, list, list] | None = None
 
 
@@ -339,8 +344,8 @@ def correction_grid() -> tuple[np.ndarray, np.ndarray]:
     global _grid
     if _grid is None:
         last = np.ceil(OFFSET_LIMITS[:, 1] / GRID_STEP).astype(int)
-        i = np.arange(_GRID_FIRST[0], last[0] + 1)
-        j = np.arange(_GRID_FIRST[1], last[1] + 1)
+        i = np.arange(GRID_FIRST[0], last[0] + 1)
+        j = np.arange(GRID_FIRST[1], last[1] + 1)
         P, R = np.meshgrid(i * GRID_STEP, j * GRID_STEP, indexing="ij")
         scale, lean = exact_correction(P, R)
         plain = (scale == 1.0) & (lean == 0.0)
@@ -361,8 +366,8 @@ def correction(offset_pitch: float, offset_roll: float) -> tuple[float, float]:
         correction_grid()
     assert _grid is not None
     scale, lean, plain = _grid
-    x = offset_pitch / GRID_STEP - _GRID_FIRST[0]
-    y = offset_roll / GRID_STEP - _GRID_FIRST[1]
+    x = offset_pitch / GRID_STEP - GRID_FIRST[0]
+    y = offset_roll / GRID_STEP - GRID_FIRST[1]
     i = min(max(math.floor(x), 0), len(plain) - 1)
     j = min(max(math.floor(y), 0), len(plain[0]) - 1)
     if plain[i][j]:
@@ -384,12 +389,13 @@ def _solve(offset_pitch: float, offset_roll: float) -> tuple[float, ...]:
     # between grid points the interpolated correction may leave a joint a little short of
     # its margin; the limits themselves are never crossed
     return tuple(
-        min(max(q, lo), hi) for q, lo, hi in zip(angles, _LOWER, _UPPER_LIMIT, strict=True)
+        min(max(q, lo), hi) for q, lo, hi in zip(angles, LOWER_LIMITS, UPPER_LIMITS, strict=True)
     )
 
 
-def level_targets(offset_pitch: float, offset_roll: float) -> dict[str, float]:
-    """The 10 joint targets (rad) of an offset already within :data:`OFFSET_LIMITS`."""
+def level_posture(offset_pitch: float, offset_roll: float) -> dict[str, float]:
+    """The 10 joint angles (rad) of the posture of an offset already within
+    :data:`OFFSET_LIMITS`: the geometry of steps 1-3, the loop closed exactly."""
     if offset_pitch == 0.0 and offset_roll == 0.0:
         return dict(STANDING_POSTURE)
     return dict(zip(JOINTS, _solve(float(offset_pitch), float(offset_roll)), strict=True))
@@ -398,7 +404,6 @@ def level_targets(offset_pitch: float, offset_roll: float) -> dict[str, float]:
 def link_poses(targets: dict[str, float]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Pose (R, p) in the platform frame of every URDF link of a posture whose left sole
     lies flat where it stands (forward kinematics; used by the tests and the figure)."""
-    from harness.robot.geometry import ARMS_DOWN
 
     urdf = load_urdf()
     angles = {**ARMS_DOWN, **STANDING_POSTURE}
