@@ -1,9 +1,8 @@
 """Observables of the plant at a communication point, read from the Exudyn state.
 
-This runs at every communication step, right after the solver's step (caches cold), so it
-is written for few operations: measured in the loop it took about half the time of a version
-that derived the joint rates and contact forces from the state vector with NumPy (50 against
-90 µs: many small NumPy operations cost more than the 18 item outputs they replace).
+This runs at every communication step, right after the solver's step, so it reads Exudyn's
+item outputs with few operations rather than deriving them with NumPy from the state vector
+(measured: docs/decisions.md, "The loop's speed (issue 19)").
 """
 
 from __future__ import annotations

@@ -13,22 +13,14 @@ the right at (0, -d/2), with d the feet distance measured every step::
 
 A foot whose load is below ``load_threshold`` has no defined CoP and is left out (the robot
 CoP is then the other foot's); with both feet below it the robot CoP is undefined and
-:meth:`CopEstimator.compute` returns ``False``, leaving the last valid values in place.
-
-Default threshold 2 N: about 4 % of the robot's weight (5.3 kg, 52 N), and about seven
-standard deviations above the sum of an unloaded foot's four noisy readings with the
-default noise (each reading there is the clipped additive noise, mean 0.08 N, s.d. 0.12 N).
-Leaving a foot out when it crosses the threshold moves the robot CoP by at most
-threshold / total load times the feet distance (about 4 mm at 2 N and 0.1 m).
+:meth:`CopEstimator.compute` returns ``False``, leaving the last valid values in place. Why
+2 N: docs/decisions.md, "Sensing" (CoP and unloaded feet).
 
 Measurement covariance (for the Kalman filter). With P_i the position of sensor i in the
 platform frame and W the summed load of the feet used, the robot CoP is c = sum_i P_i m_i / W,
 so dc/dm_i = (P_i - c) / W and, to first order, with independent readings of variance v_i::
 
     R = sum_i v_i (P_i - c)(P_i - c)^T / W^2
-
-It grows as the load falls and as it concentrates far from the CoP, which is how the noise
-of the CoP behaves on a tilted platform.
 """
 
 from __future__ import annotations

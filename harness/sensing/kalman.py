@@ -1,55 +1,22 @@
 """Kalman filter of the state S = [cop_x, cop_y, q_ap, qd_ap, q_ar, qd_ar] (filterpy).
 
-Model. Four axes, each a constant-velocity (white-noise acceleration) model: the CoP x and
-y with state [c, c_dot], the ankle pitch and roll with state [q, q_dot]. One filterpy
-``KalmanFilter`` holds them (state of 8, measurement of 6) with block-diagonal F, Q and
-initial P; R couples only the CoP x and y (their readings share the FSRs), so the CoP and
-each ankle axis stay separate filters in effect. One call instead of several, because at
-this size the per-call overhead of filterpy, not the matrix size, is the cost.
-
-Why constant velocity. The platform moves the CoP and the ankle angles as sinusoids of at
-most 0.27 Hz; a constant-velocity filter follows a ramp without steady-state lag, and so a
-slow sinusoid with a lag far below one control step. A constant-acceleration model would
-follow the controller's step changes faster but passes more noise for no gain at these
-frequencies. The rate of the CoP is not measured (it is a state of the filter); the ankle
-rate is (noisily), and the filter fuses it with the differences of the angle readings.
-
-Q, per axis and step h: the discrete white-noise-acceleration matrix
-``sigma_a^2 [[h^4/4, h^3/2], [h^3/2, h^2]]`` (filterpy ``Q_discrete_white_noise``).
-
-* CoP, ``cop_accel_sigma = 0.3 m/s^2``. The platform drives the CoP with acceleration
-  A (2 pi f)^2, about 0.09 m/s^2 for a 3 cm swing at 0.27 Hz; 0.3 leaves a factor 3 for the
-  controller's actions. With the default noise (raw CoP s.d. about 1.5 mm standing) this
-  gives a bandwidth of about 4.5 Hz, a 90 % rise in about 6 steps (60 ms) on a CoP step
-  (with about 17 % overshoot), a lag below 2 ms on a pure 0.27 Hz sinusoid, and a standard
-  deviation 0.38 of the raw one (steady state). Measured RMS error, filtered over raw, with
-  joints held at 5 deg: 0.40 on the plant at 0.0333 Hz; 0.59 on the plant at 0.27 Hz, whose
-  CoP there also sways at 1-5 Hz (about 0.8 mm RMS) that the filter partly smooths away
-  (lag 0.8 step). No single value does better at both: 1 m/s^2 halves that lag at the same
-  0.27 Hz error but gives 0.52 at 0.0333 Hz.
-* Ankles, ``ankle_accel_sigma = 10 rad/s^2``: about 5 times the acceleration of an ankle
-  that absorbs the largest platform motion (0.66 rad at 0.27 Hz: 1.9 rad/s^2), and fast
-  enough for actions: a rate that starts suddenly reaches 90 % in 2 steps. Steady state:
-  the angle s.d. 0.76 and the rate s.d. 0.40 of the raw ones.
-
-R: the CoP block is the first-order propagation of the FSR noise through Eqs. 2-5 at
-every step (:meth:`harness.sensing.cop.CopEstimator.covariance`), so it follows the load; the
-ankle block is the encoder variances halved (the mean of two independent encoders). A small
-floor keeps S invertible with noise-free sensors.
-
-Initialisation from the first readings: positions and ankle rates at the readings, CoP
-rates at 0 (``cop_velocity0_sigma = 0.05 m/s`` prior s.d., a fast CoP drift), P from R.
-While the CoP is undefined (both feet unloaded) only the ankles are updated; the CoP block
-restarts from the next valid reading, as at the start, rather than trusting a prediction
-made across the gap.
+Four constant-velocity (white-noise acceleration) axes, the CoP x and y and the ankle pitch
+and roll, in one filterpy ``KalmanFilter`` (8 states, 6 measurements; F, Q and the initial P
+block-diagonal, R coupling only the CoP x and y): one call, because at this size filterpy's
+per-call overhead, not the matrix size, is the cost. Constant velocity follows the platform's
+slow sinusoids without steady-state lag; the CoP rate is a state, the ankle rate is measured.
+Q per axis is ``Q_discrete_white_noise``; R of the CoP follows the load each step
+(:meth:`harness.sensing.cop.CopEstimator.covariance`), R of the ankles is the encoder
+variance halved, with a floor. The filter starts from the first readings; while the CoP is
+undefined only the ankles are updated and the CoP block restarts from the next valid reading.
+The tuning and its measured effect: docs/decisions.md, "Sensing" (Kalman filter).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, fields
-from typing import Any
 
 import numpy as np
 
@@ -72,13 +39,17 @@ RATE_VAR_FLOOR = 1e-10
 _MEAS_STATE = (0, 2, 4, 5, 6, 7)
 
 
-def _field(default: float, unit: str, description: str) -> Any:
+def _field(default: float, unit: str, description: str) -> float:
     return field(default=default, metadata={"unit": unit, "description": description})
 
 
 @dataclass(frozen=True)
 class KalmanTuning:
-    """Process noise and initial uncertainty of the filter; all finite and > 0."""
+    """Process noise and initial uncertainty of the filter; all finite and > 0.
+
+    With the default noise the defaults follow 90 % of a CoP step in about 6 control steps
+    (checked by ``tests/sensing``); the rest of their effect: docs/decisions.md, "Sensing".
+    """
 
     cop_accel_sigma: float = _field(0.3, "m/s2", "CoP white-noise acceleration s.d.")
     ankle_accel_sigma: float = _field(10.0, "rad/s2", "ankle white-noise acceleration s.d.")
@@ -125,15 +96,11 @@ class _Workspace:
 class StateFilter:
     """The filter of S over filterpy's ``KalmanFilter``; :meth:`step` once per control step.
 
-    The filterpy object holds the model (F, Q as ``Q_discrete_white_noise`` gives it, H, R) and
-    the estimate (``kf.x``, ``kf.P``). Each step runs filterpy's own predict and update
-    equations (``KalmanFilter.predict``, ``KalmanFilter.update``: the same products, in the
-    same order, through the same NumPy and LAPACK calls), but into arrays allocated once,
-    without filterpy's per-call copies of the prior, the posterior and the measurement
-    (``x_prior``, ``P_post``, ``deepcopy(z)``, ...), which nothing here reads. The estimate
-    is therefore the one ``kf.predict(); kf.update(z, R, H)`` gives, bit for bit
-    (``tests/sensing/test_kalman_inplace.py``); at this size the copies and the checks around the
-    products cost more than the products.
+    filterpy holds the model and the estimate (``kf.x``, ``kf.P``); each step runs its predict
+    and update equations into arrays allocated once, without its per-call copies, so the
+    estimate equals ``kf.predict(); kf.update(z, R, H)`` bit for bit
+    (``tests/sensing/test_kalman_inplace.py``) at less cost. Why: docs/decisions.md, "The
+    loop's speed (issue 19)".
     """
 
     def __init__(self, tuning: KalmanTuning, angle_var: float, rate_var: float) -> None:
@@ -311,6 +278,6 @@ def _inv(S: np.ndarray) -> np.ndarray:
 try:  # pragma: no branch - present in every NumPy this project supports
     from numpy.linalg import _umath_linalg
 
-    _INV: Any = _umath_linalg.inv
+    _INV: Callable[..., np.ndarray] | None = _umath_linalg.inv
 except (ImportError, AttributeError):  # pragma: no cover
     _INV = None

@@ -9,9 +9,8 @@ with ``e_i, a_i ~ N(0, 1)`` fresh every step and ``b_i = fsr_bias + fsr_bias_sig
 ``c_i ~ N(0, 1)`` drawn once per episode (each sensor has its own offset, constant over the
 episode, as an uncalibrated FSR does). The clip at 0 is physical: a force-sensing resistor
 measures compression only; it also keeps every foot CoP inside its sensors' hull. A dropped
-reading reads 0, the value of an FSR that lost contact or whose sample failed: the
-conservative choice (the CoP jumps away from that sensor, and the filter must cope), where
-holding the last value would hide the fault.
+reading reads 0, what an FSR that lost contact reads (holding the last value would hide the
+fault).
 
 Encoders: ``q_meas = q + q_sigma * n``, ``qd_meas = qd + qd_sigma * n'`` with independent
 ``n, n' ~ N(0, 1)``.
@@ -25,7 +24,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
-from typing import Any
 
 import numpy as np
 
@@ -40,7 +38,7 @@ N_FSR = 8
 N_ENCODER = 8  # 4 angles then 4 rates, in the order of the spec's inputs
 
 
-def _field(default: float, unit: str, description: str, kind: str) -> Any:
+def _field(default: float, unit: str, description: str, kind: str) -> float:
     return field(default=default, metadata={"unit": unit, "description": description, "kind": kind})
 
 
@@ -48,25 +46,11 @@ def _field(default: float, unit: str, description: str, kind: str) -> Any:
 class SensorNoise:
     """Noise of the 8 FSR readings and of the ankle encoders; validated on construction.
 
-    Defaults and where they come from:
-
-    * ``fsr_sigma_mult = 0.05``: 5 % of the force, per reading. Force-sensing resistors of
-      the kind NAO carries repeat to about +-2 % for one part and +-6 % part to part, with
-      about 10 % hysteresis (Interlink FSR 400-series figures); Aldebaran states that the
-      summed foot weight "is not accurate enough to be meaningful". 5 % is an estimate
-      between the single-part repeatability and the hysteresis, not a measured NAO figure.
-    * ``fsr_sigma_add = 0.2 N``: additive noise floor, about 1 % of the FSR's 0-25 N working
-      range (Aldebaran's FSR specification); an estimate of the jitter of a standing NAO's
-      readings, well above the 12-bit quantisation of that range (0.006 N).
-    * ``fsr_bias = 0``, ``fsr_bias_sigma = 0``: no offset by default (a calibrated robot);
-      set them to study uncalibrated sensors.
-    * ``fsr_dropout = 0``: a healthy sensor does not drop samples; set it to stress-test.
-    * ``q_sigma = 2 pi / 4096 rad`` (0.088 deg): one step of NAO's 12-bit magnetic rotary
-      encoders, taken as the standard deviation. It covers the quantisation (step / sqrt(12)
-      = 0.025 deg) with margin for transition noise.
-    * ``qd_sigma = sqrt(2) q_sigma / 0.01 s = 0.217 rad/s``: NAO has no rate sensor; its joint
-      rates are differences of encoder readings over the 10 ms control step, whose standard
-      deviation this is. (Drawn independently of the angle noise: a simplification.)
+    Defaults: 5 % multiplicative and 0.2 N additive FSR noise (estimates, not NAO
+    measurements), no bias or dropout (a calibrated, healthy robot), one encoder step
+    (2 pi / 4096 rad) on the angles and ``sqrt(2) q_sigma / 0.01 s`` on the rates (NAO
+    differences its encoders over the 10 ms step). Where the figures come from:
+    docs/decisions.md, "Sensing" (Noise model).
     """
 
     fsr_sigma_add: float = _field(0.2, "N", "FSR additive noise standard deviation", "sigma")
