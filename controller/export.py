@@ -24,7 +24,6 @@ import os
 import re
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 from harness.common.errors import HarnessError
 from harness.cosim.export import export_component_fmu, harness_version
@@ -115,7 +114,7 @@ def resolve_controller(spec: str) -> type:
     if ":" in spec:
         module_name, _, attr = spec.partition(":")
         try:
-            obj: Any = importlib.import_module(module_name)
+            obj: object = importlib.import_module(module_name)
             for part in attr.split("."):
                 obj = getattr(obj, part)
         except (ImportError, AttributeError) as e:

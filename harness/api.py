@@ -17,10 +17,10 @@ the message is one line.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, TypedDict, TypeVar, Unpack
 
 from harness.common.errors import HarnessError, ParameterError
 from harness.sweeps.orchestrate import SweepOptions, SweepResult, frequency_scan
@@ -38,6 +38,19 @@ if TYPE_CHECKING:  # the trainers import torch: only when one runs
     from harness.trials.trial import TrialResult
 
 Progress = Callable[[int, int], None]
+_Settings = TypeVar("_Settings")
+
+
+class ScenarioFields(TypedDict, total=False):
+    """The fields of a :class:`Scenario`, given to :func:`run_trial` as keywords."""
+
+    fx: float
+    fy: float
+    mx: float
+    my: float
+    profile: str | None
+    duration: float | None
+    max_duration: float
 
 
 # ---- one trial ------------------------------------------------------------------------------
@@ -47,7 +60,7 @@ def run_trial(
     seed: int = 0,
     *,
     decision_interval: float | None = None,
-    **platform: Any,
+    **platform: Unpack[ScenarioFields],
 ) -> TrialResult:
     """Run one trial of ``controller`` (a registered name or an FMU path) on ``scenario``.
 
@@ -131,7 +144,7 @@ def run_system(system: str | Path, out: str | Path, force: bool = False) -> Syst
 
 
 # ---- training -------------------------------------------------------------------------------
-def train_hgp(run: HGPTraining | None = None, **fields: Any) -> HGPResult:
+def train_hgp(run: HGPTraining | None = None, **fields: object) -> HGPResult:
     """Collect random-action data, fit the HGP and write its reduced action table.
 
     Give an :class:`HGPTraining` or its fields (``profile``, ``seed``, ``out``, ...).
@@ -142,7 +155,7 @@ def train_hgp(run: HGPTraining | None = None, **fields: Any) -> HGPResult:
 
 
 def train_dqn(
-    run: DQNTraining | None = None, progress: Progress | None = None, **fields: Any
+    run: DQNTraining | None = None, progress: Progress | None = None, **fields: object
 ) -> TrainResult:
     """Train DQN(λ) (with the HGP's reduced action sets unless ``use_hgp=False``).
 
@@ -155,7 +168,7 @@ def train_dqn(
 
 
 def train_sb3(
-    run: SB3Training | None = None, progress: Progress | None = None, **fields: Any
+    run: SB3Training | None = None, progress: Progress | None = None, **fields: object
 ) -> SB3Result:
     """Train a Stable-Baselines3 agent (``algo``: sac, ppo or dqn) on PlatformBalance-v0.
 
@@ -167,7 +180,9 @@ def train_sb3(
     return train(_settings(SB3Training, run, fields), progress)
 
 
-def _settings(kind: type, run: Any, fields: dict[str, Any]) -> Any:
+def _settings(
+    kind: type[_Settings], run: _Settings | None, fields: Mapping[str, object]
+) -> _Settings:
     if run is None:
         try:
             return kind(**fields)

@@ -7,7 +7,6 @@ import json
 import os
 import tempfile
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -39,7 +38,7 @@ def write_csv_atomic(df: pd.DataFrame, path: Path) -> Path:
     return path
 
 
-def write_json_atomic(data: Any, path: Path) -> Path:
+def write_json_atomic(data: object, path: Path) -> Path:
     fd, tmp = _atomic_target(path)
     try:
         with os.fdopen(fd, "w") as f:

@@ -18,8 +18,8 @@ import importlib
 import sys
 import threading
 import types
-from collections.abc import Iterator
-from typing import Any
+from collections.abc import Callable, Iterator
+from typing import cast
 
 _LOCK = threading.Lock()
 
@@ -32,9 +32,9 @@ class _Deferred:
     def __init__(self, module: str, name: str) -> None:
         self._module = module
         self._name = name
-        self._target: Any = None
+        self._target: object = None
 
-    def _resolve(self) -> Any:
+    def _resolve(self) -> object:
         if self._target is None:
             if isinstance(sys.modules.get(self._module), _StandIn):
                 raise ImportError(
@@ -43,11 +43,11 @@ class _Deferred:
             self._target = getattr(importlib.import_module(self._module), self._name)
         return self._target
 
-    def __getattr__(self, item: str) -> Any:
+    def __getattr__(self, item: str) -> object:
         return getattr(self._resolve(), item)
 
-    def __call__(self, *args: Any, **kwargs: Any) -> Any:
-        return self._resolve()(*args, **kwargs)
+    def __call__(self, *args: object, **kwargs: object) -> object:
+        return cast("Callable[..., object]", self._resolve())(*args, **kwargs)
 
     def __repr__(self) -> str:
         return f"<deferred {self._module}.{self._name}>"
@@ -56,7 +56,7 @@ class _Deferred:
 class _StandIn(types.ModuleType):
     """A module in ``sys.modules`` only while the deferring import runs."""
 
-    def __getattr__(self, name: str) -> Any:
+    def __getattr__(self, name: str) -> object:
         if name.startswith("__"):
             raise AttributeError(name)
         if sys.modules.get(self.__name__) is not self:

@@ -23,13 +23,12 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, Protocol
+from typing import ClassVar, Protocol
 
-from harness.cosim.component import Component, Status
+from harness.cosim.component import Component, Move, Status, Value
 from harness.cosim.ordering import Connection, data_flow_order
 
 StepFn = Callable[[float, float], Status]
-Move = tuple[Callable[[], Any], Callable[..., None]]
 
 
 @dataclass
@@ -41,9 +40,9 @@ class Transfer:
     FMUs a fetch into a buffer they share and a store from it (no Python objects between).
     """
 
-    getter: Callable[[], list[Any]]
-    setter: Callable[[Sequence[Any]], None]
-    fetch: Callable[[], Any]
+    getter: Callable[[], list[Value]]
+    setter: Callable[[Sequence[Value]], None]
+    fetch: Callable[[], object]
     store: Callable[..., None]
 
 

@@ -22,9 +22,14 @@ import math
 import operator
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, ClassVar, TypeAlias
 
 from harness.common.errors import HarnessError
+
+# A port's value as Python holds it: FMI's Real, Integer, Boolean and String.
+Value: TypeAlias = float | int | bool | str
+# What a component's ``make_transfer`` offers: ``store(fetch())`` moves one batch of values.
+Move: TypeAlias = tuple[Callable[[], object], Callable[..., None]]
 
 
 class Status(enum.IntEnum):
@@ -76,7 +81,7 @@ class PortInfo:
     causality: Causality
     variability: Variability
     type: PortType
-    start: Any
+    start: Value
     unit: str = ""
     description: str = ""
     value_reference: int = -1
@@ -101,16 +106,21 @@ class PortInfo:
         )
 
 
-_CONVERT: dict[PortType, Callable[[Any], Any]] = {
+_CONVERT: dict[PortType, Callable[[Value], Value]] = {
     PortType.REAL: float,
     PortType.INTEGER: int,
     PortType.BOOLEAN: bool,
     PortType.STRING: str,
 }
-_ZERO = {PortType.REAL: 0.0, PortType.INTEGER: 0, PortType.BOOLEAN: False, PortType.STRING: ""}
+_ZERO: dict[PortType, Value] = {
+    PortType.REAL: 0.0,
+    PortType.INTEGER: 0,
+    PortType.BOOLEAN: False,
+    PortType.STRING: "",
+}
 
 
-def convert_value(port_type: PortType, value: Any) -> Any:
+def convert_value(port_type: PortType, value: Value) -> Value:
     """``value`` as the Python type of a port of ``port_type`` (float, int, bool or str).
 
     The one conversion by port type: native components, FMUs and declarations use it, so
@@ -119,7 +129,7 @@ def convert_value(port_type: PortType, value: Any) -> Any:
     return _CONVERT[port_type](value)
 
 
-def parse_start(text: str | None, port_type: PortType) -> Any:
+def parse_start(text: str | None, port_type: PortType) -> Value:
     """A start value as a modelDescription writes it (text, or None: the type's zero)."""
     if text is None:
         return _ZERO[port_type]
@@ -141,7 +151,7 @@ def Port(  # noqa: N802 - reads like a declaration, as in FMI tooling
     name: str,
     causality: str,
     type: str = "Real",
-    start: Any = 0.0,
+    start: Value = 0.0,
     unit: str = "",
     variability: str | None = None,
     description: str = "",
@@ -229,7 +239,7 @@ class Component:
             info = PortInfo(**{**port.__dict__, "value_reference": index})
             self.port_list.append(info)
             self.vr[port.name] = index
-        self.values: list[Any] = [p.start for p in self.port_list]
+        self.values: list[Value] = [p.start for p in self.port_list]
         self.time = 0.0
         self.start_time = 0.0
         self.stop_time: float | None = None
@@ -254,18 +264,18 @@ class Component:
             o: tuple(declared[o]) if o in declared else every for o in self.names(Causality.OUTPUT)
         }
 
-    def get(self, vrs: Sequence[int]) -> list[Any]:
+    def get(self, vrs: Sequence[int]) -> list[Value]:
         """The values of the ports with value references ``vrs`` (FMI's fmi2Get*)."""
         values = self.values
         return [values[r] for r in vrs]
 
-    def set(self, vrs: Sequence[int], values: Iterable[Any]) -> None:
+    def set(self, vrs: Sequence[int], values: Iterable[Value]) -> None:
         """Set the ports with value references ``vrs`` (FMI's fmi2Set*), unchecked."""
         own = self.values
         for r, v in zip(vrs, values, strict=True):
             own[r] = v
 
-    def make_getter(self, names: Sequence[str]) -> Callable[[], list[Any]]:
+    def make_getter(self, names: Sequence[str]) -> Callable[[], list[Value]]:
         """A function returning the current values of ``names`` (built once, called per step)."""
         vrs = [self.port(n).value_reference for n in names]
         if not vrs:
@@ -275,21 +285,21 @@ class Component:
             return lambda: [pick(self.values)]
         return lambda: list(pick(self.values))
 
-    def make_setter(self, names: Sequence[str]) -> Callable[[Sequence[Any]], None]:
+    def make_setter(self, names: Sequence[str]) -> Callable[[Sequence[Value]], None]:
         """A function setting ``names`` from a sequence of values (built once, called per step)."""
         vrs = [self.port(n).value_reference for n in names]
         if vrs and vrs == list(range(vrs[0], vrs[0] + len(vrs))):
             # consecutive value references (a spec lists a port group in order): one slice
             first, n, stop = vrs[0], len(vrs), vrs[0] + len(vrs)
 
-            def set_slice(values: Sequence[Any]) -> None:
+            def set_slice(values: Sequence[Value]) -> None:
                 if len(values) != n:
                     raise ValueError(f"setter of {n} ports got {len(values)} values")
                 self.values[first:stop] = values
 
             return set_slice
 
-        def setter(values: Sequence[Any]) -> None:
+        def setter(values: Sequence[Value]) -> None:
             own = self.values
             for r, v in zip(vrs, values, strict=True):
                 own[r] = v
@@ -298,7 +308,7 @@ class Component:
 
     def make_transfer(
         self, names: Sequence[str], target: Component, target_names: Sequence[str]
-    ) -> tuple[Callable[[], Any], Callable[..., None]] | None:
+    ) -> Move | None:
         """A faster ``(fetch, store)`` pair than getter and setter for moving ``names`` of this
         component into ``target_names`` of ``target``, or None (the default): the master
         then moves the values with :meth:`make_getter` and ``target``'s :meth:`make_setter`.
@@ -306,11 +316,13 @@ class Component:
         """
         return None
 
+    # Any on purpose: a port's type is a run-time fact of the port (its spec), so the caller,
+    # who knows it, uses the value as that type; every other value path is typed ``Value``.
     def get_value(self, name: str) -> Any:
         """The current value of port ``name``."""
         return self.values[self.port(name).value_reference]
 
-    def set_value(self, name: str, value: Any) -> None:
+    def set_value(self, name: str, value: Value) -> None:
         """Set port ``name`` (an input, a parameter or an initial="exact" output) to
         ``value`` converted to the port's type."""
         port = self.port(name)
@@ -374,14 +386,14 @@ _TYPE_NEEDS = {
 }
 
 
-def checked_value(what: str, port: PortInfo, value: Any) -> Any:
+def checked_value(what: str, port: PortInfo, value: object) -> Value:
     """``value`` converted to the type of ``port``, or a one-line error naming both.
 
     Stricter than :func:`convert_value`, for values a user writes (a system file, an
     event): a Boolean is not a number, a Real is not a whole number unless it is integral.
     """
     t = port.type
-    ok: Any = None
+    ok: Value | None = None
     if t is PortType.REAL:
         if isinstance(value, int | float) and not isinstance(value, bool):
             ok = float(value)

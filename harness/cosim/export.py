@@ -25,7 +25,7 @@ import zipfile
 from collections.abc import Mapping, Sequence
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
-from typing import Any
+from typing import Protocol
 from xml.etree import ElementTree as ET
 
 from harness.common.errors import HarnessError
@@ -36,6 +36,7 @@ from harness.cosim.component import (
     PortInfo,
     PortType,
     Status,
+    Value,
     convert_value,
 )
 from harness.cosim.spec import spec_path
@@ -61,6 +62,14 @@ def harness_version() -> str:
 # ---- run time: inside the FMU ---------------------------------------------------------------
 
 
+class Slave(Protocol):
+    """What the adapter uses of a pythonfmu ``Fmi2Slave``."""
+
+    def register_variable(self, variable: object) -> None: ...
+
+    def log(self, msg: str, status: object = ...) -> None: ...
+
+
 class ComponentAdapter:
     """Runs a native component behind a pythonfmu slave (used by a generated slave script).
 
@@ -70,7 +79,7 @@ class ComponentAdapter:
     the very same doubles. ``component`` is instantiated here and terminated with the FMU.
     """
 
-    def __init__(self, slave: Any, component: Component) -> None:
+    def __init__(self, slave: Slave, component: Component) -> None:
         from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability, Integer, Real, String
 
         self.slave = slave
@@ -89,13 +98,13 @@ class ComponentAdapter:
             var_type = kinds[port.type]
             vr = port.value_reference
 
-            def getter(vr: int = vr) -> Any:
+            def getter(vr: int = vr) -> Value:
                 return ctrl.values[vr]  # ``values`` is replaced on reset: look it up each time
 
             setter = None
             if port.causality in (Causality.INPUT, Causality.PARAMETER):
 
-                def setter(value: Any, vr: int = vr, ptype: PortType = port.type) -> None:
+                def setter(value: Value, vr: int = vr, ptype: PortType = port.type) -> None:
                     ctrl.values[vr] = convert_value(ptype, value)
 
             variable = var_type(
@@ -147,7 +156,7 @@ class ComponentAdapter:
 # ---- modelDescription rewrite -------------------------------------------------------------
 
 
-def _real_text(value: Any) -> str:
+def _real_text(value: Value) -> str:
     # repr() of a float is the shortest text that reads back as the same double.
     return repr(float(value))
 
@@ -199,8 +208,8 @@ def patch_model_description(
             child.set("unit", units[name])
         if starts and name in starts:
             child.set("start", starts[name])
-        elif child.tag == "Real" and child.get("start") is not None:
-            child.set("start", _real_text(child.get("start")))
+        elif child.tag == "Real" and (start := child.get("start")) is not None:
+            child.set("start", _real_text(start))
 
     used = sorted({u for u in units.values() if u})
     for old in root.findall("UnitDefinitions"):
@@ -271,7 +280,7 @@ def build_fmu(
     script: Path,
     dest: Path,
     project_files: Sequence[Path] = (),
-    **options: Any,
+    **options: object,
 ) -> Path:
     """Build an FMU from a pythonfmu slave script, leaving this process as it was.
 

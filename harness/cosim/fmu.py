@@ -49,6 +49,7 @@ from harness.cosim.component import (
     ComponentError,
     PortInfo,
     Status,
+    Value,
     Variability,
     convert_value,
 )
@@ -141,7 +142,7 @@ class FMUComponent(FMIStatusHandling, Component):
         self._fmu: FMU2Slave | None = None
         self._handle: ctypes.c_void_p | None = None
         self._state = NEW
-        self._pending: dict[str, Any] = {}
+        self._pending: dict[str, Value] = {}
         self._error_text: str | None = None
         self._token = log_token(self)
         self._callbacks: fmi2CallbackFunctions | None = None
@@ -189,13 +190,13 @@ class FMUComponent(FMIStatusHandling, Component):
             names.append(found[0].name)
         return names
 
-    def get(self, vrs: Sequence[int]) -> list[Any]:
+    def get(self, vrs: Sequence[int]) -> list[Value]:
         return self.make_getter(self._ports_by_vr(vrs))()
 
-    def set(self, vrs: Sequence[int], values: Iterable[Any]) -> None:
+    def set(self, vrs: Sequence[int], values: Iterable[Value]) -> None:
         self.make_setter(self._ports_by_vr(vrs))(list(values))
 
-    def get_value(self, name: str) -> Any:
+    def get_value(self, name: str) -> Any:  # Any as in Component.get_value
         port = self.port(name)
         if self._handle is None:
             if self._state == BROKEN:
@@ -203,7 +204,7 @@ class FMUComponent(FMIStatusHandling, Component):
             return self._pending.get(name, port.start)
         return self.make_getter([name])()[0]
 
-    def set_value(self, name: str, value: Any) -> None:
+    def set_value(self, name: str, value: Value) -> None:
         port = self._settable(name)
         value = convert_value(port.type, value)
         if self._handle is None:
@@ -226,11 +227,11 @@ class FMUComponent(FMIStatusHandling, Component):
         return port
 
     # ---- fast path (batched FMI calls, :mod:`harness.cosim.fmu_calls`) --------------------
-    def make_getter(self, names: Sequence[str]) -> Callable[[], list[Any]]:
+    def make_getter(self, names: Sequence[str]) -> Callable[[], list[Value]]:
         """A function returning the current values of ``names``: one FMI call per type."""
         return fmu_calls.make_getter(self, [self.port(n) for n in names])
 
-    def make_setter(self, names: Sequence[str]) -> Callable[[Sequence[Any]], None]:
+    def make_setter(self, names: Sequence[str]) -> Callable[[Sequence[Value]], None]:
         """A function setting ``names`` from a sequence of values: one FMI call per type."""
         return fmu_calls.make_setter(self, [self._settable(n) for n in names])
 
@@ -246,7 +247,7 @@ class FMUComponent(FMIStatusHandling, Component):
         targets = [target._settable(n) for n in target_names]
         return fmu_calls.make_transfer(self, sources, target, targets)
 
-    def _call(self, fname: str, *args: Any) -> None:
+    def _call(self, fname: str, *args: object) -> None:
         if self._handle is None:
             raise self._not_instantiated()
         try:

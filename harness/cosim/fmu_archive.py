@@ -17,10 +17,13 @@ import tempfile
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
-from typing import Any
+from typing import TYPE_CHECKING
 from xml.etree import ElementTree
 
 from fmpy import read_model_description
+
+if TYPE_CHECKING:
+    from fmpy.model_description import ModelDescription
 
 from harness.common.cache import cache_dir
 from harness.common.errors import HarnessError
@@ -133,7 +136,7 @@ def extract_fmu(path: str | os.PathLike[str]) -> Path:
     return target
 
 
-def read_fmu_description(path: str | os.PathLike[str]) -> Any:
+def read_fmu_description(path: str | os.PathLike[str]) -> ModelDescription:
     """Read and check the modelDescription of an FMI 2.0 co-simulation FMU (no extraction).
 
     Raises :class:`HarnessError` naming the file for a missing file, a file that is not a zip
@@ -197,7 +200,7 @@ class FMUPorts:
     has_start: set[str] = field(default_factory=set)
 
 
-def describe_ports(md: Any, path: Path) -> FMUPorts:
+def describe_ports(md: ModelDescription, path: Path) -> FMUPorts:
     """The ports of the model variables of ``md``; a variable of no usable type is refused."""
     ports = FMUPorts()
     for v in md.modelVariables:
@@ -231,7 +234,9 @@ def describe_ports(md: Any, path: Path) -> FMUPorts:
     return ports
 
 
-def output_feedthrough(md: Any, port_list: list[PortInfo]) -> dict[str, tuple[str, ...]]:
+def output_feedthrough(
+    md: ModelDescription, port_list: list[PortInfo]
+) -> dict[str, tuple[str, ...]]:
     """For every output, the inputs it depends on directly (FMI ModelStructure/Outputs).
 
     FMI 2.0: an output without a ``dependencies`` attribute depends on every input; an

@@ -9,14 +9,14 @@ from __future__ import annotations
 
 import ctypes
 from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Protocol
 
-from harness.cosim.component import PortInfo, PortType
+from harness.cosim.component import PortInfo, PortType, Value
 
 if TYPE_CHECKING:
     from harness.cosim.fmu import FMUComponent
 
-_CTYPES: dict[PortType, Any] = {
+_CTYPES: dict[PortType, type[ctypes.c_double | ctypes.c_int | ctypes.c_char_p]] = {
     PortType.REAL: ctypes.c_double,
     PortType.INTEGER: ctypes.c_int,
     PortType.BOOLEAN: ctypes.c_int,
@@ -43,7 +43,13 @@ _SETTERS = {
 _RAW = ctypes.CFUNCTYPE(ctypes.c_int)
 
 
-def raw(function: Any) -> Any:
+class RawFunction(Protocol):
+    """An FMI function called with ready ctypes arguments; returns its fmi2Status."""
+
+    def __call__(self, *args: object) -> int: ...
+
+
+def raw(function: object) -> RawFunction:
     """``function`` (a ctypes function of a loaded FMU) without argument conversion."""
     return _RAW(ctypes.cast(function, ctypes.c_void_p).value)  # type: ignore[arg-type]
 
@@ -69,7 +75,7 @@ def _plan(comp: FMUComponent, ports: Sequence[PortInfo], setter: bool) -> list[t
     return plan
 
 
-def make_getter(comp: FMUComponent, ports: Sequence[PortInfo]) -> Callable[[], list[Any]]:
+def make_getter(comp: FMUComponent, ports: Sequence[PortInfo]) -> Callable[[], list[Value]]:
     """A function returning the current values of ``ports``: one FMI call per type."""
     if not ports:
         return list
@@ -77,7 +83,7 @@ def make_getter(comp: FMUComponent, ports: Sequence[PortInfo]) -> Callable[[], l
     if len(plan) == 1 and plan[0][0] in (PortType.REAL, PortType.INTEGER):
         _, fn, fname, vrs, n, buf, _ = plan[0]
 
-        def get_numbers() -> list[Any]:
+        def get_numbers() -> list[Value]:
             h = comp._handle
             if h is None:
                 raise comp._not_instantiated()
@@ -90,11 +96,11 @@ def make_getter(comp: FMUComponent, ports: Sequence[PortInfo]) -> Callable[[], l
 
     total = len(ports)
 
-    def get_mixed() -> list[Any]:
+    def get_mixed() -> list[Value]:
         h = comp._handle
         if h is None:
             raise comp._not_instantiated()
-        out: list[Any] = [None] * total
+        out: list[Value] = [0.0] * total  # every position is filled below
         for ptype, fn, fname, vrs, n, buf, positions in plan:
             status = fn(h, vrs, n, buf)
             if status:
@@ -113,7 +119,7 @@ def make_getter(comp: FMUComponent, ports: Sequence[PortInfo]) -> Callable[[], l
     return get_mixed
 
 
-def make_setter(comp: FMUComponent, ports: Sequence[PortInfo]) -> Callable[[Sequence[Any]], None]:
+def make_setter(comp: FMUComponent, ports: Sequence[PortInfo]) -> Callable[[Sequence[Value]], None]:
     """A function setting ``ports`` from a sequence of values: one FMI call per type."""
     if not ports:
         return lambda values: None
@@ -121,7 +127,7 @@ def make_setter(comp: FMUComponent, ports: Sequence[PortInfo]) -> Callable[[Sequ
     if len(plan) == 1 and plan[0][0] is not PortType.STRING:
         _, fn, fname, vrs, n, buf, _ = plan[0]
 
-        def set_all(values: Sequence[Any]) -> None:
+        def set_all(values: Sequence[Value]) -> None:
             h = comp._handle
             if h is None:
                 raise comp._not_instantiated()
@@ -132,7 +138,7 @@ def make_setter(comp: FMUComponent, ports: Sequence[PortInfo]) -> Callable[[Sequ
 
         return set_all
 
-    def set_mixed(values: Sequence[Any]) -> None:
+    def set_mixed(values: Sequence[Value]) -> None:
         h = comp._handle
         if h is None:
             raise comp._not_instantiated()
@@ -186,7 +192,7 @@ def make_transfer(
         if status:
             source._check(gname, status)
 
-    def store(_: Any = None) -> None:
+    def store(_: object = None) -> None:
         h = target._handle
         if h is None:
             raise target._not_instantiated()

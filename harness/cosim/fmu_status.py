@@ -10,11 +10,12 @@ cannot report a status, and tracks the life-cycle state that FMI allows calls in
 
 from __future__ import annotations
 
+import ctypes
 import itertools
 import logging
 import weakref
 from collections import deque
-from typing import Any, Protocol
+from typing import Protocol
 
 import fmpy
 from fmpy.fmi2 import (
@@ -52,7 +53,7 @@ class _Logs(Protocol):
 # installed, FMUs that other code runs with FMPy's default callbacks log here too (through
 # `logging` instead of print); code that installs its own logger with FMPy takes the proxy
 # over, and a failed FMUComponent then reports the generic "fmi2DoStep returned error".
-_BY_TOKEN: dict[int, weakref.ref[Any]] = {}
+_BY_TOKEN: dict[int, weakref.ref[_Logs]] = {}
 _TOKENS = itertools.count(1)
 _LEVELS = (
     logging.DEBUG,
@@ -119,7 +120,7 @@ class FMIStatusHandling:
     messages: deque[tuple[Status | int, str, str]]
     _error_text: str | None
     _state: int
-    _handle: Any
+    _handle: ctypes.c_void_p | None
 
     def _on_log(self, status: int, category: str, text: str) -> None:
         self.messages.append((status, category, text))

@@ -8,16 +8,15 @@ initial transfers); a test, a benchmark or a script that steps one component alo
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
 
-from harness.cosim.component import Component
+from harness.cosim.component import Component, Value
 
 
 def start_component(
     component: Component,
     start_time: float = 0.0,
     stop_time: float | None = None,
-    values: Mapping[str, Any] | None = None,
+    values: Mapping[str, Value] | None = None,
     *,
     instantiate: bool = True,
 ) -> Component:

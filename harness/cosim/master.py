@@ -28,7 +28,6 @@ import math
 import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
 
 from harness.common.errors import HarnessError
 from harness.cosim.algorithms import ALGORITHMS as SCHEMES
@@ -39,6 +38,7 @@ from harness.cosim.component import (
     ComponentError,
     PortType,
     Status,
+    Value,
     Variability,
     checked_value,
 )
@@ -66,7 +66,7 @@ class Event:
     time: float
     component: str
     port: str
-    value: Any
+    value: Value
 
 
 def split_variable(text: str) -> tuple[str, str]:
@@ -124,13 +124,13 @@ class Master:
         self.observers: list[Observer] = []
         self.events: list[Event] = []
         self.stop_conditions: list[tuple[str, str]] = []
-        self.parameters: dict[tuple[str, str], Any] = {}
+        self.parameters: dict[tuple[str, str], Value] = {}
         self._built = False
         self._initialized = False
         self._order: list[str] = []
         self._stages: list[Stage] = []
         self._init_stages: list[Stage] = []
-        self._stop_getters: list[tuple[str, Callable[[], list[Any]]]] = []
+        self._stop_getters: list[tuple[str, Callable[[], list[Value]]]] = []
         self._ended: RunResult | None = None
         self._position: tuple[int, int] | None = None  # None until a run is started
         self._events_left: list[Event] = []
@@ -188,7 +188,7 @@ class Master:
         self._built = False
         return connection
 
-    def set(self, variable: str, value: Any) -> None:
+    def set(self, variable: str, value: Value) -> None:
         """Set a parameter, an unconnected input or an initial="exact" output before the run.
 
         The value is checked against the port's type now (kept across resets).
@@ -220,7 +220,7 @@ class Master:
             )
         self.stop_conditions.append((component.name, port))
 
-    def at(self, time: float, variable: str, value: Any) -> Event:
+    def at(self, time: float, variable: str, value: Value) -> Event:
         """Scenario event: set parameter or free input ``variable`` to ``value`` at ``time``."""
         component, port = self._resolve(variable, "event target")
         info = component.port(port)

@@ -13,16 +13,16 @@ from __future__ import annotations
 import operator
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
 
 if TYPE_CHECKING:
-    from harness.cosim.component import Component
+    from harness.cosim.component import Component, Value
 
 
-def _picker(component: Component, ports: list[str]) -> Callable[[], Sequence[Any]]:
+def _picker(component: Component, ports: list[str]) -> Callable[[], Sequence[Value]]:
     """A function returning the current values of ``ports`` as a sequence."""
     from harness.cosim.component import Component as Native
 
@@ -53,7 +53,7 @@ class Observer:
         # Map the grouped order back to the requested column order.
         flat = [f"{c.name}.{p}" for c, ports in grouped.values() for p in ports]
         self._permutation = [flat.index(col) for col in self.columns[1:]]
-        self.rows: list[tuple[Any, ...]] = []
+        self.rows: list[tuple[Value, ...]] = []
         self.record = self._make_record()
 
     def _make_record(self) -> Callable[[float], None]:
@@ -88,7 +88,7 @@ class Observer:
         else:
 
             def record(t: float) -> None:
-                row: list[Any] = [t]
+                row: list[Value] = [t]
                 for getter in getters:
                     row.extend(getter())
                 append(tuple(row))
@@ -119,7 +119,7 @@ class Observer:
 _FLOATS = {float, np.float64}
 
 
-def _column(values: tuple[Any, ...]) -> Any:
+def _column(values: tuple[Value, ...]) -> np.ndarray:
     """One column as pandas would type it from the rows: float64, int64, bool or inferred."""
     kinds = set(map(type, values))
     if kinds <= _FLOATS or kinds <= _FLOATS | {int}:

@@ -53,12 +53,16 @@ The core knows no plug-ins: the caller passes the lookup (the CLI passes
 ``controller.registry.load_class``), so that system files can name registered components.
 """
 
+# A table of a system file as tomllib parses it: unknown shape until each key is checked
+# where it is read (with an error naming the table), so its values stay Any here.
+Table: TypeAlias = dict[str, Any]
+
 _TOP_KEYS = {"experiment", "component", "connection", "event", "output"}
 _EXPERIMENT_KEYS = {"start", "stop", "step", "algorithm", "stop_when", "shorten_last_step"}
 _COMPONENT_KEYS = {"name", "fmu", "class", "kind", "parameters", "options"}
 
 
-def _number(table: dict[str, Any], key: str, where: str, default: float | None = None) -> float:
+def _number(table: Table, key: str, where: str, default: float | None = None) -> float:
     value = table.get(key, default)
     if value is None:
         raise HarnessError(f"{where}: missing '{key}' (a number)")
@@ -67,7 +71,7 @@ def _number(table: dict[str, Any], key: str, where: str, default: float | None =
     return float(value)
 
 
-def _unknown_keys(table: dict[str, Any], allowed: set[str], where: str) -> None:
+def _unknown_keys(table: Table, allowed: set[str], where: str) -> None:
     extra = sorted(set(table) - allowed)
     if extra:
         raise HarnessError(
@@ -91,7 +95,7 @@ def load_class(spec: str, where: str) -> type:
 
 
 def build_component(
-    entry: dict[str, Any], base_dir: Path, where: str, resolve: Resolver | None = None
+    entry: Table, base_dir: Path, where: str, resolve: Resolver | None = None
 ) -> Component:
     """The component of one ``[[component]]`` table (an FMU, a class, or a plug-in name).
 

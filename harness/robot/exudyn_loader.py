@@ -2,11 +2,9 @@
 
 Exudyn chooses between its two compiled modules at the first ``import exudyn``: the fast one
 (no range checks, AVX2) when ``sys.exudynFast`` is true or ``EXUDYN_MODULE=fast`` is set,
-else the regular one. The plant uses the regular one: measured on the plant's benchmark the
-fast module was within 5 % of it (inside the noise of the measurement), and the regular one
-turns an indexing error into a Python exception instead of a crash. A user's choice is
-honoured; the fast module's import message, which would end up in the CLI's output, is
-swallowed.
+else the regular one. The plant uses the regular one, which turns an indexing error into a
+Python exception instead of a crash, at no measurable cost (docs/model.md, "Numerical
+settings and why"). A user's choice is honoured; the fast module's import message is swallowed.
 """
 
 from __future__ import annotations
@@ -24,7 +22,9 @@ from exudyn.advancedUtilities import CreateSymbolicUserFunction as _create_symbo
 
 # Typed as Any: Exudyn's bundled stubs do not match its bindings (keyword arguments of HT,
 # the symbolic module, NumPy arrays where they say lists), so a type checker would flag
-# correct calls; the plant's tests check these calls instead.
+# correct calls; the plant's tests check these calls instead. This file is the untyped
+# third-party boundary: the only place in the typed modules where Exudyn objects are Any
+# (elsewhere they are ``object`` or the Protocols of the modules that use them).
 exu: Any = _exudyn
 ei: Any = _item_interface
 CreateSymbolicUserFunction: Any = _create_symbolic

@@ -24,13 +24,20 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Protocol
 
 import numpy as np
 
 from harness.robot.exudyn_loader import CreateSymbolicUserFunction, ei, exu
 from harness.robot.geometry import G, PlantGeometry
 from harness.robot.nao import FSRS
+
+
+class SymbolicReal(Protocol):
+    """A named ``exudyn.symbolic.Real``: a value that a symbolic user function reads."""
+
+    def SetValue(self, value: float) -> None: ...  # noqa: N802 - Exudyn's name
+
 
 # Rotations that turn a marker's z axis onto a joint axis (revolute joints act about z).
 _Z_TO_X = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])  # Ry(+90°)
@@ -82,12 +89,12 @@ class ModelHandles:
     servo_data_nodes: dict[str, int]  # joint -> data node holding its continuous rotation
     # joint -> the servo's reference angle, a named symbolic Real in its torque law: set with
     # ``SetValue`` (about 1 µs), where the item's ``offset`` parameter cost 6-13 µs per call
-    servo_refs: dict[str, Any] = field(default_factory=dict)
+    servo_refs: dict[str, SymbolicReal] = field(default_factory=dict)
     # roll, pitch: the offsets of the platform constraints, named symbolic Reals likewise
-    platform_refs: tuple[Any, ...] = ()
+    platform_refs: tuple[SymbolicReal, ...] = ()
     settings: PlantSettings = field(default_factory=PlantSettings)
     # symbolic user functions must outlive the system (they hold the expression trees)
-    keep_alive: list = field(default_factory=list)
+    keep_alive: list[object] = field(default_factory=list)
 
 
 def static_penetration(geometry: PlantGeometry, stiffness: float) -> float:
@@ -120,7 +127,7 @@ def build_model(geometry: PlantGeometry, settings: PlantSettings) -> ModelHandle
         )
     )
     # coordinate k of the platform node = offset_k (0 but for roll and pitch)
-    keep_alive: list = []
+    keep_alive: list[object] = []
     constraints = []
     for k in range(6):
         mk = mbs.AddMarker(ei.MarkerNodeCoordinate(nodeNumber=platform_node, coordinate=k))
@@ -176,7 +183,7 @@ def build_model(geometry: PlantGeometry, settings: PlantSettings) -> ModelHandle
     # ---- joints with position servos ----
     servos: dict[str, int] = {}
     servo_data: dict[str, int] = {}
-    servo_refs: dict[str, Any] = {}
+    servo_refs: dict[str, SymbolicReal] = {}
     for name, j in geometry.joints.items():
         A = _Z_TO_X if abs(j.axis[0]) > 0.5 else _Z_TO_Y
         m0 = mbs.AddMarker(

@@ -26,12 +26,12 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import fields, replace
-from typing import Any, ClassVar
+from typing import ClassVar, cast
 
 import numpy as np
 
 from harness.common.errors import HarnessError
-from harness.cosim.component import Component, Port, PortInfo, Status
+from harness.cosim.component import Component, Port, PortInfo, Status, Value
 from harness.cosim.spec import ports_from_spec
 from harness.robot.exudyn_loader import exu
 from harness.robot.geometry import PlantGeometry, standing_geometry
@@ -151,7 +151,7 @@ class PlantComponent(Component):
     description: ClassVar[str] = "NAO legs on the 2-DoF platform (Exudyn multibody model)"
     ports = _plant_ports()
 
-    def __init__(self, name: str = "plant", **parameters: Any) -> None:
+    def __init__(self, name: str = "plant", **parameters: Value) -> None:
         super().__init__(name)
         known = {p.name for p in PARAMETERS}
         for key, value in parameters.items():
@@ -288,7 +288,7 @@ class PlantComponent(Component):
             return Status.ERROR
         loop = self.loop
         assert loop is not None
-        values = self.values
+        values = cast("list[float]", self.values)  # the inputs read here are all Reals
         r_roll, r_pitch, r_roll_rate, r_pitch_rate = self._vr_platform
         plat = (
             float(values[r_roll]),

@@ -29,13 +29,18 @@ from __future__ import annotations
 
 import math
 import os
-from typing import Any
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any, TypeAlias
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
 from harness.common.errors import HarnessError
+
+if TYPE_CHECKING:
+    from harness.cosim.master import Master, RunResult
+    from harness.trials.scenario import Scenario
 
 ENV_ID = "nao_harness/PlatformBalance-v0"
 _RECORDED = ("plant.cop_x", "plant.cop_y", "sensors.cop_x", "sensors.cop_y")
@@ -55,6 +60,14 @@ SCENARIO_OPTIONS = (
 )
 
 
+# An agent's action: an index into the 121 actions (Discrete) or a change per decision (Box).
+Action: TypeAlias = int | np.integer | np.ndarray
+# Settings as a user gives them (constructor keywords, ``reset(options=...)``): checked by
+# the constructor and :meth:`PlatformBalanceEnv._checked` before use. ``dict[str, Any]``
+# is also Gymnasium's own type of ``options`` and ``info``.
+Settings: TypeAlias = dict[str, Any]
+
+
 def register_envs() -> None:
     """Register ``nao_harness/PlatformBalance-v0`` with Gymnasium (idempotent)."""
     from gymnasium.envs.registration import register, registry
@@ -63,7 +76,7 @@ def register_envs() -> None:
         register(id=ENV_ID, entry_point="harness.trials.envs:PlatformBalanceEnv")
 
 
-class PlatformBalanceEnv(gym.Env):
+class PlatformBalanceEnv(gym.Env[np.ndarray, Action]):
     """The co-simulated NAO legs on the oscillating platform, one decision per step.
 
     Scenario settings (also per episode through ``reset(options=...)``): ``fx``, ``fy`` (Hz),
@@ -151,18 +164,18 @@ class PlatformBalanceEnv(gym.Env):
             self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(6,), dtype=np.float32)
         self.episodes = 0  # resets so far (the curriculum's clock)
-        self.master: Any = None
+        self.master: Master | None = None
         self.trial_seed = 0
-        self.scenario: Any = None
+        self.scenario: Scenario | None = None
         self._next_decision = 0
         self._stage = 0
         self._cop_desired = (0.0, 0.0)
         self._done = True
-        self.last_result: Any = None
+        self.last_result: RunResult | None = None
 
     # ---- settings ---------------------------------------------------------------------------
     @staticmethod
-    def _checked(settings: dict[str, Any]) -> dict[str, Any]:
+    def _checked(settings: Settings) -> Settings:
         unknown = sorted(set(settings) - set(SCENARIO_OPTIONS))
         if unknown:
             raise HarnessError(
@@ -176,7 +189,7 @@ class PlatformBalanceEnv(gym.Env):
             raise HarnessError(f"curriculum_start = {start!r} must be within [0, 1]")
         return dict(settings)
 
-    def _scenario(self, settings: dict[str, Any]) -> Any:
+    def _scenario(self, settings: Settings) -> Scenario:
         from harness.trials.scenario import Scenario
 
         episodes = int(settings["curriculum_episodes"] or 0)
@@ -237,7 +250,7 @@ class PlatformBalanceEnv(gym.Env):
         info = {"time_s": 0.0, "trial_seed": self.trial_seed, "phase_rad": phases, "state": state}
         return self._observation(state), info
 
-    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+    def step(self, action: Action) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._done or self.master is None:
             raise HarnessError("step() after the episode's end: call reset() first")
         self.controller.set_next(self._change(action))
@@ -272,7 +285,7 @@ class PlatformBalanceEnv(gym.Env):
         self.trial.close()
 
     # ---- inside ---------------------------------------------------------------------------------
-    def _change(self, action: Any) -> np.ndarray:
+    def _change(self, action: Action) -> np.ndarray:
         from controller.ik import ACTION_LIMIT, ACTIONS
 
         if self.action_kind == "discrete":
@@ -295,7 +308,7 @@ class PlatformBalanceEnv(gym.Env):
             return scale_state(state, self._cop_desired)
         return state.astype(np.float32)
 
-    def _episode_stats(self, end_time: float, fallen: bool) -> dict[str, Any]:
+    def _episode_stats(self, end_time: float, fallen: bool) -> dict[str, float | int | bool]:
         """The row of ``harness train``'s learning curve (curve.csv) for this episode."""
         frame = self._observer.to_dataframe()
         x_d, y_d = self._cop_desired
@@ -310,7 +323,7 @@ class PlatformBalanceEnv(gym.Env):
             "cop_err_filtered_mean_m": float(filtered.mean()),
         }
 
-    def _finish(self, result: Any) -> None:
+    def _finish(self, result: RunResult) -> None:
         # Reset at once, as a trial does after its run: the plant's solver run ends there.
         self.last_result = result
         self._done = True
@@ -323,7 +336,7 @@ class PlatformBalanceEnv(gym.Env):
             self.master = None
 
 
-def env_fns(n: int, **settings: Any) -> list[Any]:
+def env_fns(n: int, **settings: Any) -> list[Callable[[], PlatformBalanceEnv]]:
     """``n`` environment factories for a vector environment (``AsyncVectorEnv``,
     ``SubprocVecEnv``), each pinned to its own CPU of this process's set, in turn.
 
@@ -340,7 +353,7 @@ def env_fns(n: int, **settings: Any) -> list[Any]:
     return [partial(_worker_env, here, cpus[i % len(cpus)], settings) for i in range(n)]
 
 
-def _worker_env(creator: int, cpu: int | None, settings: dict[str, Any]) -> PlatformBalanceEnv:
+def _worker_env(creator: int, cpu: int | None, settings: Settings) -> PlatformBalanceEnv:
     return PlatformBalanceEnv(**settings, cpu=cpu if os.getpid() != creator else None)
 
 

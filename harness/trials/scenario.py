@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
 
 from harness.common.errors import HarnessError
 from harness.robot.profiles import MAX_ANGLE_DEG, check_angle
@@ -80,7 +79,7 @@ class Scenario:
             return f"profile:{Path(self.profile).name}"
         return f"fx={self.fx:g}Hz fy={self.fy:g}Hz mx={self.mx:g}deg my={self.my:g}deg"
 
-    def columns(self) -> dict[str, Any]:
+    def columns(self) -> dict[str, float | str]:
         """The scenario's columns of a summary row (units in the names)."""
         d = asdict(self)
         if self.profile is not None:  # the sinusoids did not run: record none of them

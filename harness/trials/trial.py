@@ -25,7 +25,7 @@ import time
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
-from typing import Any
+from typing import TypeAlias
 
 import numpy as np
 import pandas as pd
@@ -55,9 +55,13 @@ SUMMARY_VARIABLES = (
 )
 
 
+# A trial's row of summary.csv: column name (units in it) -> number, flag or text.
+SummaryRow: TypeAlias = dict[str, float | int | bool | str]
+
+
 @dataclass
 class TrialResult:
-    summary: dict[str, Any]
+    summary: SummaryRow
     timeseries: pd.DataFrame | None
     run: RunResult
 
@@ -330,12 +334,12 @@ def summarize(
     duration: float,
     result: RunResult,
     frame: pd.DataFrame,
-) -> dict[str, Any]:
+) -> SummaryRow:
     """The summary row of a trial (units in the column names)."""
     fallen = bool(frame["plant_fallen"].iloc[-1]) if len(frame) else False
     cause = int(frame["plant_fall_cause"].iloc[-1]) if len(frame) else 0
     status = "ok" if result.ok else Status(result.status).name.lower()
-    row: dict[str, Any] = {
+    row: SummaryRow = {
         **scenario.columns(),
         "duration_s": duration,
         "controller": controller,
