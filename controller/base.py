@@ -61,12 +61,12 @@ exception's message; the next trial runs normally.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import ClassVar
 
 import numpy as np
 
-from harness.cosim.component import Component, ComponentError, Status
+from harness.cosim.component import Component, ComponentError, PortInfo, Status
 from harness.cosim.spec import ports_from_spec
 from harness.robot.nao import JOINTS, STANDING_POSTURE
 
@@ -80,7 +80,7 @@ class Controller(Component):
     # The targets of step [t, t+h] are computed from the inputs at t: the output depends on
     # the input directly (a controller is a static map of its input plus its own memory).
     direct_feedthrough: ClassVar[bool] = True
-    ports = ports_from_spec("controller")
+    ports: ClassVar[Sequence[PortInfo]] = ports_from_spec("controller")
 
     def __init__(self, name: str = "controller") -> None:
         super().__init__(name)

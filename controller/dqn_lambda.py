@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
@@ -37,6 +37,9 @@ from controller.ik import ACTIONS
 from harness.common.errors import HarnessError
 from harness.trials.reward import PSI, REWARD_FALL, REWARD_STABLE, rewards
 from harness.trials.reward import in_stable_region as stable_region
+
+if TYPE_CHECKING:
+    from gp.table import ActionTable
 
 N_ACTIONS = len(ACTIONS)
 # Fixed input scaling of the Q-network: the CoP error (m) and the ankle angles (rad) and
@@ -147,6 +150,9 @@ def lambda_returns(
 class QNetwork(nn.Module):
     """Q(S, ·) for the 121 actions from the 6-D state S (CoP relative to the desired one)."""
 
+    center: torch.Tensor  # buffers (``register_buffer``): the input's centre and scale
+    scale: torch.Tensor
+
     def __init__(self, hidden: tuple[int, ...], cop_desired: tuple[float, float], q_scale: float):
         super().__init__()
         layers: list[nn.Module] = []
@@ -169,7 +175,7 @@ class QNetwork(nn.Module):
 class ActionSets:
     """Per state, which of the 121 actions DQN(λ) may choose (a boolean mask per set)."""
 
-    def __init__(self, table: Any | None) -> None:
+    def __init__(self, table: ActionTable | None) -> None:
         self.table = table
         if table is None:
             self.masks = torch.ones((1, N_ACTIONS), dtype=torch.bool)
@@ -260,7 +266,7 @@ class DQNLambda:
         self,
         config: DQNConfig,
         cop_desired: tuple[float, float],
-        table: Any | None = None,
+        table: ActionTable | None = None,
         seed: int = 0,
     ) -> None:
         if config.use_hgp and table is None:

@@ -28,6 +28,7 @@ from __future__ import annotations
 import json
 import math
 import zipfile
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -85,7 +86,7 @@ class ActionTable:
         mesh = np.meshgrid(*self.grid_levels, indexing="ij")
         return np.stack([m.ravel() for m in mesh], axis=-1)
 
-    def nearest_state(self, s: Any) -> int:
+    def nearest_state(self, s: Sequence[float] | np.ndarray) -> int:
         """Index of the grid state nearest to ``s = [q_ap, qd_ap, q_ar, qd_ar]``."""
         index = 0
         top = self.n_levels - 1

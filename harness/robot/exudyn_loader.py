@@ -23,8 +23,9 @@ from exudyn.advancedUtilities import CreateSymbolicUserFunction as _create_symbo
 # Typed as Any: Exudyn's bundled stubs do not match its bindings (keyword arguments of HT,
 # the symbolic module, NumPy arrays where they say lists), so a type checker would flag
 # correct calls; the plant's tests check these calls instead. This file is the untyped
-# third-party boundary: the only place in the typed modules where Exudyn objects are Any
-# (elsewhere they are ``object`` or the Protocols of the modules that use them).
+# third-party boundary: the only place in the typed modules that declares Exudyn objects
+# Any (elsewhere they come through these names, or are typed by small Protocols such as
+# harness.robot.model.SymbolicReal).
 exu: Any = _exudyn
 ei: Any = _item_interface
 CreateSymbolicUserFunction: Any = _create_symbolic
