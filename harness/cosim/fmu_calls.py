@@ -38,8 +38,8 @@ _SETTERS = {
 
 # Hot-path calls go through a prototype that only declares the return type: ctypes then
 # converts nothing (every argument is passed as a ready ctypes object), which halves the
-# cost of a call against FMPy's functions with argtypes (measured 0.3 vs 0.8 us for
-# fmi2GetReal of one value). The arguments must therefore have exactly the C types.
+# cost of a call against FMPy's functions with argtypes (docs/decisions.md, "FMU import and
+# export"). The arguments must therefore have exactly the C types.
 _RAW = ctypes.CFUNCTYPE(ctypes.c_int)
 
 

@@ -88,7 +88,7 @@ class ModelHandles:
     contact_data_nodes: dict[str, int]
     servo_data_nodes: dict[str, int]  # joint -> data node holding its continuous rotation
     # joint -> the servo's reference angle, a named symbolic Real in its torque law: set with
-    # ``SetValue`` (about 1 µs), where the item's ``offset`` parameter cost 6-13 µs per call
+    # ``SetValue``, far cheaper than the item's ``offset`` (docs/decisions.md, "The loop's speed")
     servo_refs: dict[str, SymbolicReal] = field(default_factory=dict)
     # roll, pitch: the offsets of the platform constraints, named symbolic Reals likewise
     platform_refs: tuple[SymbolicReal, ...] = ()
@@ -356,8 +356,8 @@ def solver_settings(
     ti.discontinuous.useRecommendedStepSize = False
     ti.newton.useModifiedNewton = True
     # Refresh the Jacobian as soon as an iteration reduces the residual by less than 5x
-    # (default: 2x): a moving platform slowly outdates it; measured 2.9 instead of 3.5
-    # iterations per step at the same accuracy.
+    # (default: 2x): a moving platform slowly outdates it (docs/model.md, "Numerical settings
+    # and why").
     ti.newton.modifiedNewtonContractivity = 0.2
     ti.newton.relativeTolerance = s.newton_tolerance
     ti.newton.absoluteTolerance = 1e-10

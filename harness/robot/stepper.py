@@ -112,13 +112,12 @@ class SolverLoop:
             and self._cpu in self._caller_mask
             else None
         )
-        # Wait on the solver's CPU: a wake-up across cores costs tens of µs on virtual
-        # machines, more than the hand-over itself (same-core round trip: about 10 µs). The
-        # caller is pinned there for the run, not per step: each affinity change moves the
-        # thread, which on a loaded machine waits for that CPU (measured 1.9 ms per call,
-        # 0.3 s of a 0.8 s trial, with other jobs on both cores; 5.5 µs a pair when quiet).
-        # It gets its affinity back when the run ends (a trial resets the plant right after
-        # the master's run), so that nothing it starts afterwards inherits the single CPU.
+        # Wait on the solver's CPU: a wake-up across cores costs more than the hand-over
+        # itself. The caller is pinned there for the run, not per step: each affinity change
+        # moves the thread, which on a loaded machine waits for that CPU (the figures:
+        # docs/decisions.md, "The loop's speed (issue 19)"). It gets its affinity back when
+        # the run ends (a trial resets the plant right after the master's run), so that
+        # nothing it starts afterwards inherits the single CPU.
         self._caller_thread = threading.get_ident()
         if self._cpu_set is not None:
             os.sched_setaffinity(0, self._cpu_set)

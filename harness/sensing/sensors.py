@@ -12,16 +12,12 @@ and produces what the robot would measure and what the controller uses:
 3. the raw state S = [cop_x, cop_y, q_ap, qd_ap, q_ar, qd_ar] and its Kalman estimate
    (:mod:`harness.sensing.kalman`).
 
-Ankle pitch and roll in S are the means of the left and right ankles: both legs act alike
-(the controller sets them alike), and NAO's left and right ankle axes point the same way
-(URDF: pitch about +y, roll about +x for both legs), so in the double-support stance the two
-ankles turn together with the same sign and their mean is that common motion, with the
-encoder noise variance halved.
+Ankle pitch and roll in S are the means of the left and right ankles: both legs act alike,
+and NAO's left and right ankle axes point the same way (URDF: pitch about +y, roll about
++x), so the mean is their common motion, with half the encoder noise variance.
 
-Direct feedthrough: the outputs after ``do_step(t, h)`` are the readings of the inputs set
-for that step (a sensor measures what it is given, then filters), so an output depends on
-that step's inputs without a delay: ``direct_feedthrough = True``. The filter's state is
-carried from step to step, but its estimate includes the step's own measurement.
+Direct feedthrough: the outputs after ``do_step(t, h)`` are the readings (and the filter's
+estimate, which includes them) of the inputs set for that step, without a delay.
 
 Parameters (extra ports, beyond the spec): ``seed`` and every field of
 :class:`~harness.sensing.noise.SensorNoise`, :class:`~harness.sensing.kalman.KalmanTuning` and
