@@ -37,7 +37,7 @@ import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -45,6 +45,9 @@ from controller.discrete import DECISION_INTERVAL, DiscreteActionController
 from controller.ik import ACTIONS
 from harness.common.errors import HarnessError
 from harness.common.io import write_json_atomic, write_npz_atomic
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 TRANSITIONS_FORMAT = "nao-harness-hgp-transitions"
 STATE_COLUMNS = ("sensors.q_ap", "sensors.qd_ap", "sensors.q_ar", "sensors.qd_ar")
@@ -200,7 +203,7 @@ def episode_seed(seed: int, episode: int) -> int:
     return int(np.random.SeedSequence([seed, episode]).generate_state(1)[0])
 
 
-def _tuples(frame: Any) -> dict[str, np.ndarray]:
+def _tuples(frame: pd.DataFrame) -> dict[str, np.ndarray]:
     """Consecutive decisions' rows -> tuples (s_k, a_k, CoP_{k+1})."""
     rows = frame["controller.decision"].to_numpy().astype(bool)
     v = {c: frame[c].to_numpy()[rows] for c in RECORDED}

@@ -11,13 +11,17 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import pandas as pd
 
 from harness.reproduce import paper
 from harness.sweeps.magnitude import AXES, MagnitudeConfig, run_search
 from harness.sweeps.orchestrate import SweepOptions, SweepResult, grid_for, run_sweep
+
+if TYPE_CHECKING:
+    from harness.sweeps.runner import Runner
+    from harness.sweeps.store import SweepStore
 
 # Magnitudes of both axes (Fig. 8) and of the axis held fixed (Fig. 9): the training one.
 MAGNITUDE_DEG = paper.TRAINING_MAGNITUDE_DEG.value
@@ -73,7 +77,7 @@ def run_fig8(
     grid = grid_for(common, fxs, fys, magnitude, magnitude)
     config = {"fx_hz": fxs, "fy_hz": fys, "mx_deg": magnitude, "my_deg": magnitude}
 
-    def finish(store: Any, cells: pd.DataFrame) -> list[Path]:
+    def finish(store: SweepStore, cells: pd.DataFrame) -> list[Path]:
         root = store.root
         written = [write_csv_atomic(cells, root / "fig8.csv")]
         title = (
@@ -110,11 +114,11 @@ def run_fig9(
         "max_deg": search.max_deg,
     }
 
-    def drive(runner: Any) -> pd.DataFrame:
+    def drive(runner: Runner) -> pd.DataFrame:
         tables = [run_search(runner, grid, search.config(axis)) for axis in AXES]
         return pd.concat(tables, ignore_index=True)
 
-    def finish(store: Any, cells: pd.DataFrame) -> list[Path]:
+    def finish(store: SweepStore, cells: pd.DataFrame) -> list[Path]:
         root = store.root
         written = [write_csv_atomic(cells, root / "fig9.csv")]
         for axis in AXES:

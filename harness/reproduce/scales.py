@@ -9,7 +9,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TypeVar
 
 import click
 
@@ -32,7 +32,7 @@ def scale_option(f: Callable) -> Callable:
     )(f)
 
 
-def resolve_scale(scale: str, presets: Mapping[str, Preset], **overrides: Any) -> Preset:
+def resolve_scale(scale: str, presets: Mapping[str, Preset], **overrides: object) -> Preset:
     """The preset (a dataclass) of ``scale``, with every override that is not None applied.
 
     Options that refine a preset default to None on the command line, so that a value the
