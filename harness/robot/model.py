@@ -24,13 +24,20 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Protocol
 
 import numpy as np
 
 from harness.robot.exudyn_loader import CreateSymbolicUserFunction, ei, exu
 from harness.robot.geometry import G, PlantGeometry
 from harness.robot.nao import FSRS
+
+
+class SymbolicReal(Protocol):
+    """A named ``exudyn.symbolic.Real``: a value that a symbolic user function reads."""
+
+    def SetValue(self, value: float) -> None: ...  # noqa: N802 - Exudyn's name
+
 
 # Rotations that turn a marker's z axis onto a joint axis (revolute joints act about z).
 _Z_TO_X = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])  # Ry(+90°)
@@ -81,13 +88,13 @@ class ModelHandles:
     contact_data_nodes: dict[str, int]
     servo_data_nodes: dict[str, int]  # joint -> data node holding its continuous rotation
     # joint -> the servo's reference angle, a named symbolic Real in its torque law: set with
-    # ``SetValue`` (about 1 µs), where the item's ``offset`` parameter cost 6-13 µs per call
-    servo_refs: dict[str, Any] = field(default_factory=dict)
+    # ``SetValue``, far cheaper than the item's ``offset`` (docs/decisions.md, "The loop's speed")
+    servo_refs: dict[str, SymbolicReal] = field(default_factory=dict)
     # roll, pitch: the offsets of the platform constraints, named symbolic Reals likewise
-    platform_refs: tuple[Any, ...] = ()
+    platform_refs: tuple[SymbolicReal, ...] = ()
     settings: PlantSettings = field(default_factory=PlantSettings)
     # symbolic user functions must outlive the system (they hold the expression trees)
-    keep_alive: list = field(default_factory=list)
+    keep_alive: list[object] = field(default_factory=list)
 
 
 def static_penetration(geometry: PlantGeometry, stiffness: float) -> float:
@@ -120,7 +127,7 @@ def build_model(geometry: PlantGeometry, settings: PlantSettings) -> ModelHandle
         )
     )
     # coordinate k of the platform node = offset_k (0 but for roll and pitch)
-    keep_alive: list = []
+    keep_alive: list[object] = []
     constraints = []
     for k in range(6):
         mk = mbs.AddMarker(ei.MarkerNodeCoordinate(nodeNumber=platform_node, coordinate=k))
@@ -176,7 +183,7 @@ def build_model(geometry: PlantGeometry, settings: PlantSettings) -> ModelHandle
     # ---- joints with position servos ----
     servos: dict[str, int] = {}
     servo_data: dict[str, int] = {}
-    servo_refs: dict[str, Any] = {}
+    servo_refs: dict[str, SymbolicReal] = {}
     for name, j in geometry.joints.items():
         A = _Z_TO_X if abs(j.axis[0]) > 0.5 else _Z_TO_Y
         m0 = mbs.AddMarker(
@@ -349,8 +356,8 @@ def solver_settings(
     ti.discontinuous.useRecommendedStepSize = False
     ti.newton.useModifiedNewton = True
     # Refresh the Jacobian as soon as an iteration reduces the residual by less than 5x
-    # (default: 2x): a moving platform slowly outdates it; measured 2.9 instead of 3.5
-    # iterations per step at the same accuracy.
+    # (default: 2x): a moving platform slowly outdates it (docs/model.md, "Numerical settings
+    # and why").
     ti.newton.modifiedNewtonContractivity = 0.2
     ti.newton.relativeTolerance = s.newton_tolerance
     ti.newton.absoluteTolerance = 1e-10
