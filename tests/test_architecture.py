@@ -15,6 +15,8 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
+from harness.cosim.ordering import strongly_connected
+
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("harness", "controller", "gp")
 
@@ -107,38 +109,10 @@ def test_low_layers_import_nothing_above_them() -> None:
 
 
 def find_cycles(graph: dict[str, set[str]]) -> list[list[str]]:
-    """The strongly connected components of more than one module (Tarjan)."""
-    index: dict[str, int] = {}
-    low: dict[str, int] = {}
-    stack: list[str] = []
-    on_stack: set[str] = set()
-    components: list[list[str]] = []
-
-    def connect(node: str) -> None:
-        index[node] = low[node] = len(index)
-        stack.append(node)
-        on_stack.add(node)
-        for target in sorted(graph.get(node, ())):
-            if target not in index:
-                connect(target)
-                low[node] = min(low[node], low[target])
-            elif target in on_stack:
-                low[node] = min(low[node], index[target])
-        if low[node] == index[node]:
-            component = []
-            while True:
-                top = stack.pop()
-                on_stack.discard(top)
-                component.append(top)
-                if top == node:
-                    break
-            if len(component) > 1:
-                components.append(sorted(component))
-
-    for node in sorted(graph):
-        if node not in index:
-            connect(node)
-    return components
+    """The strongly connected components of more than one module (the master's Tarjan)."""
+    names = sorted(set(graph).union(*graph.values()))
+    edges = {(module, target) for module, targets in graph.items() for target in targets}
+    return [sorted(c) for c in strongly_connected(names, edges) if len(c) > 1]
 
 
 def test_no_import_cycles() -> None:

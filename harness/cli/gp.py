@@ -25,14 +25,12 @@ def hgp(preset: str, seed: int, decision_interval: float | None, out: Path) -> N
     """Collect random-action data on the plant, fit the two-layer HGP, write the reduced
     action table that the `hgp` controller loads."""
     from gp.train import HGPTraining, train
-    from harness.cli.names import option_names
     from harness.common.outputs import check_writable
 
     run = HGPTraining(preset, seed, out, decision_interval)
-    with option_names(out="--out"):
-        run.resolved()  # an unknown preset fails before any simulation starts
-        check_writable(out, "out")  # before the data collection, not after it
-        result = train(run)
+    run.resolved()  # an unknown preset fails before any simulation starts
+    check_writable(out, "out")  # before the data collection, not after it
+    result = train(run)
     m = result.manifest
     click.echo(
         f"{result.table_path}: {m['grid_states']} states, "

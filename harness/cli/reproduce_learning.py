@@ -8,7 +8,6 @@ from pathlib import Path
 
 import click
 
-from harness.cli.names import option_names
 from harness.cli.options import OutPath, scale_option
 from harness.common.errors import HarnessError
 from harness.reproduce.scales import default_out
@@ -58,12 +57,9 @@ def fig4b(
     """Learning curves of HGP + DQN(λ) for several λ over seeds (paper, Fig. 4b)."""
     from harness.reproduce import learning
 
-    with option_names():
-        sizes = learning.learning_sizes(scale, seeds, episodes)
-        lams = learning.check_lambdas(_numbers(lambdas))
-        learning.check_run_settings(seed, workers, out)
-        runs = learning.fig4b_runs(lams, sizes.seeds, seed)
-    click.echo(f"{learning.run_figure('fig4b', runs, sizes, out, workers)}: {len(runs)} runs")
+    sizes = learning.learning_sizes(scale, seeds, episodes)
+    _run("fig4b", learning.fig4b_runs(_numbers(lambdas), sizes.seeds, seed), sizes, seed, workers,
+         out)  # fmt: skip
 
 
 @click.command("fig5")
@@ -76,9 +72,13 @@ def fig5(
     """Hybrid against DQN(λ) alone and HGP only, over seeds (paper, Fig. 5c)."""
     from harness.reproduce import learning
 
-    with option_names():
-        sizes = learning.learning_sizes(scale, seeds, episodes)
-        learning.check_lambdas([lam])
-        learning.check_run_settings(seed, workers, out)
-        runs = learning.fig5_runs(lam, sizes.seeds, seed)
-    click.echo(f"{learning.run_figure('fig5', runs, sizes, out, workers)}: {len(runs)} runs")
+    sizes = learning.learning_sizes(scale, seeds, episodes)
+    _run("fig5", learning.fig5_runs(lam, sizes.seeds, seed), sizes, seed, workers, out)
+
+
+def _run(name: str, runs: list, sizes: object, seed: int, workers: int, out: Path) -> None:
+    """Check the rest before any run starts (the λ were checked making the runs), then run."""
+    from harness.reproduce import learning
+
+    learning.check_run_settings(seed, workers, out)
+    click.echo(f"{learning.run_figure(name, runs, sizes, out, workers)}: {len(runs)} runs")

@@ -9,23 +9,9 @@ import click
 from harness.cli.names import option_names
 from harness.cli.options import OutPath, training_options
 
-# The library's parameters and the options that set them (for the messages).
-DQN_OPTIONS = {
-    "seed": "--seed",
-    "out": "--out",
-    "resume": "--resume",
-    "use_hgp": "--no-hgp",
-    "episodes": "--episodes",
-    "max_steps": "--max-steps",
-    "decision_interval": "--decision-interval",
-}
-SB3_OPTIONS = {
-    "algo": "--algo",
-    "seed": "--seed",
-    "out": "--out",
-    "envs": "--envs",
-    "timesteps": "--timesteps",
-}
+# The library's parameters whose options are not named by click's rule (``max_steps`` ->
+# ``--max-steps``, see harness.cli.names.option_name).
+DQN_OPTIONS = {"use_hgp": "--no-hgp"}
 
 
 @click.command("dqn")
@@ -144,21 +130,20 @@ def sb3(
     from harness.common.outputs import check_writable
 
     run = SB3Training(algo, preset, seed, out, envs, timesteps)
-    with option_names(**SB3_OPTIONS):
-        settings = run.resolved()
-        total = settings.timesteps if timesteps is None else timesteps
-        bar = tqdm(total=max(total, 0), unit="decision", file=sys.stderr,
-                   disable=not sys.stderr.isatty(), dynamic_ncols=True)  # fmt: skip
+    settings = run.resolved()
+    total = settings.timesteps if timesteps is None else timesteps
+    bar = tqdm(total=max(total, 0), unit="decision", file=sys.stderr,
+               disable=not sys.stderr.isatty(), dynamic_ncols=True)  # fmt: skip
 
-        def progress(done: int, total: int) -> None:
-            bar.n = done
-            bar.refresh()
+    def progress(done: int, total: int) -> None:
+        bar.n = done
+        bar.refresh()
 
-        check_writable(run.folder(), "out")  # before the training, not after
-        try:
-            result = train(run, progress)
-        finally:
-            bar.close()
+    check_writable(run.folder(), "out")  # before the training, not after
+    try:
+        result = train(run, progress)
+    finally:
+        bar.close()
     m = result.manifest
     click.echo(
         f"{result.model_path}: {m['timesteps']} decisions, {m['episodes_run']} episodes, "
