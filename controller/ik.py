@@ -41,6 +41,14 @@ ACTION_LEVELS = np.linspace(-ACTION_LIMIT, ACTION_LIMIT, 11)
 # The 121 discrete actions as (Δq_Ap, Δq_Ar) pairs, pitch-major: index = 11 * i_pitch + i_roll.
 ACTIONS = np.array([(p, r) for p in ACTION_LEVELS for r in ACTION_LEVELS])
 NO_CHANGE = int(np.flatnonzero((ACTIONS == 0.0).all(axis=1))[0])
+# the no-change action and the smallest change (one level) on each axis alone
+SMALL_ACTIONS: tuple[int, ...] = (
+    NO_CHANGE,
+    NO_CHANGE - len(ACTION_LEVELS),  # pitch −1 level
+    NO_CHANGE + len(ACTION_LEVELS),  # pitch +1 level
+    NO_CHANGE - 1,  # roll −1 level
+    NO_CHANGE + 1,  # roll +1 level
+)
 BRAKE_TIME = 0.1  # s, time constant of the approach to an offset limit (AnkleOffset.advance)
 BRAKE_ZONE = 0.1  # rad from a limit where the brake acts
 

@@ -41,8 +41,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from controller.ankle_pd_discrete import DiscreteAnklePDController
 from controller.discrete import DECISION_INTERVAL, DiscreteActionController
-from controller.ik import ACTIONS
+from controller.ik import ACTION_LEVELS, ACTIONS
 from harness.common.errors import HarnessError, ParameterError
 from harness.common.io import write_json_atomic, write_npz_atomic
 
@@ -64,6 +65,13 @@ RECORDED = (
     "controller.action_pitch",
     "controller.action_roll",
     "controller.decision",
+)
+# recorded for the manifest's coverage only (the tuples do not use them)
+COVERAGE = (
+    "platform.roll",
+    "platform.pitch",
+    "controller.target_LAnklePitch",
+    "controller.target_LAnkleRoll",
 )
 
 
@@ -94,6 +102,51 @@ class RandomActionController(DiscreteActionController):
         return self._action
 
 
+class PerturbedAnklePDController(DiscreteAnklePDController):
+    """Data collection that keeps the robot up: ``ankle-pd-discrete``, perturbed.
+
+    At each decision it takes the stabilising baseline's action (the discrete action nearest
+    ankle-pd's command, :mod:`controller.ankle_pd_discrete`); with probability ``perturb``
+    it moves that action by a uniform draw of −``levels`` … +``levels`` levels on each axis
+    (clipped to the 11 levels); with probability ``uniform`` it takes any of the 121 actions
+    instead, so that every action has tuples to fit. The baseline keeps the robot standing
+    through the platform's whole cycle, so the data show the tilts and CoP errors a balancer
+    meets, and the perturbations show what the neighbouring actions do there.
+    """
+
+    description = "data collection: ankle-pd-discrete with random perturbations of its actions"
+
+    def __init__(
+        self,
+        name: str = "controller",
+        perturb: float = 0.5,
+        levels: int = 2,
+        uniform: float = 0.1,
+    ) -> None:
+        self.perturb, self.levels, self.uniform = float(perturb), int(levels), float(uniform)
+        super().__init__(name)
+
+    def on_start(self) -> None:
+        super().on_start()
+        self.rng = np.random.default_rng(self.seed)
+
+    def choose(self, t: float, state: np.ndarray) -> int:
+        base = super().choose(t, state)
+        u = self.rng.random()
+        n = len(ACTION_LEVELS)
+        if u < self.uniform:
+            return int(self.rng.integers(len(ACTIONS)))
+        if u < self.uniform + self.perturb:
+            shift = self.rng.integers(-self.levels, self.levels + 1, size=2)
+            i = min(max(base // n + int(shift[0]), 0), n - 1)
+            j = min(max(base % n + int(shift[1]), 0), n - 1)
+            return i * n + j
+        return base
+
+
+POLICIES = ("random", "perturbed-ankle-pd")
+
+
 @dataclass(frozen=True)
 class CollectSettings:
     """How much data, from which platform motions (ranges are sampled per episode)."""
@@ -104,6 +157,17 @@ class CollectSettings:
     magnitude_deg: tuple[float, float] = (5.0, 30.0)
     hold_steps: tuple[int, int] = (1, 1)  # decisions an action is repeated for
     decision_interval: float = DECISION_INTERVAL  # s between two decisions
+    # "random": uniform random actions (the paper's 4.1); "perturbed-ankle-pd": the
+    # stabilising baseline with perturbations (PerturbedAnklePDController), which stands
+    policy: str = "random"
+    perturb: float = 0.5  # perturbed-ankle-pd: share of decisions moved off the baseline
+    perturb_levels: int = 2  # ... by up to this many action levels per axis
+    uniform: float = 0.1  # perturbed-ankle-pd: share of decisions with any of the 121 actions
+    # share of the episodes run with uniform random actions whatever the policy (they end in
+    # a fall within about a second and give every action tuples); interleaved evenly
+    random_share: float = 0.0
+    # episode length drawn uniformly from [min, max] (s); None: episode_length_s
+    episode_length_range_s: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.decision_interval) and self.decision_interval > 0):
@@ -120,6 +184,41 @@ class CollectSettings:
         for name, (lo, hi) in (("frequency", self.frequency_hz), ("magnitude", self.magnitude_deg)):
             if not (0 <= lo <= hi):
                 raise HarnessError(f"{name} range ({lo}, {hi}) must satisfy 0 <= lo <= hi")
+        if self.policy not in POLICIES:
+            raise ParameterError(
+                "{policy} {value!r} is not a collection policy; allowed: " + ", ".join(POLICIES),
+                "policy",
+                value=self.policy,
+            )
+        if not 0.0 <= self.random_share <= 1.0:
+            raise HarnessError(f"random_share {self.random_share} must be a share in [0, 1]")
+        shares = (self.perturb, self.uniform)
+        if not all(0.0 <= x <= 1.0 for x in shares) or sum(shares) > 1.0 or self.perturb_levels < 0:
+            raise HarnessError(
+                f"perturb {self.perturb} and uniform {self.uniform} must be shares in [0, 1] "
+                f"with a sum <= 1, and perturb_levels {self.perturb_levels} >= 0"
+            )
+        if self.episode_length_range_s is not None:
+            lo, hi = self.episode_length_range_s
+            if not (0 < lo <= hi):
+                raise HarnessError(f"episode length range ({lo}, {hi}) must satisfy 0 < lo <= hi")
+
+    def random_episode(self, episode: int) -> bool:
+        """Whether ``episode`` is one of the random-action share (evenly interleaved)."""
+        if self.policy == "random":
+            return True
+        return math.floor((episode + 1) * self.random_share) > math.floor(
+            episode * self.random_share
+        )
+
+    def controller(self) -> DiscreteActionController:
+        """The data-collection controller of :attr:`policy`."""
+        if self.policy == "random":
+            return RandomActionController(name="controller", hold_steps=self.hold_steps)
+        return PerturbedAnklePDController(
+            name="controller", perturb=self.perturb, levels=self.perturb_levels,
+            uniform=self.uniform,
+        )  # fmt: skip
 
 
 @dataclass
@@ -228,6 +327,59 @@ def _tuples(frame: pd.DataFrame) -> dict[str, np.ndarray]:
     }
 
 
+QUANTILES = (0.0, 0.01, 0.5, 0.99, 1.0)
+QUANTILE_NAMES = ("min", "p01", "p50", "p99", "max")
+
+
+def _coverage_rows(frame: pd.DataFrame) -> np.ndarray:
+    """Per recorded step: platform roll, pitch (rad), ankle offset pitch, roll (rad; the
+    parallelogram's targets less the standing posture), filtered CoP x, y (m), CoP valid."""
+    from harness.robot.nao import STANDING_POSTURE
+
+    return np.stack(
+        [
+            frame["platform.roll"].to_numpy(float),
+            frame["platform.pitch"].to_numpy(float),
+            frame["controller.target_LAnklePitch"].to_numpy(float)
+            - STANDING_POSTURE["LAnklePitch"],
+            frame["controller.target_LAnkleRoll"].to_numpy(float) - STANDING_POSTURE["LAnkleRoll"],
+            frame["sensors.cop_x"].to_numpy(float),
+            frame["sensors.cop_y"].to_numpy(float),
+            frame["sensors.cop_valid"].to_numpy(float),
+        ],
+        axis=-1,
+    )
+
+
+def coverage_summary(
+    rows: np.ndarray, episodes: list[dict[str, Any]], desired: tuple[float, float]
+) -> dict[str, Any]:
+    """What the data cover: robot time, the share of it in episodes that ended standing,
+    and the 1st/50th/99th percentiles and extremes of platform tilt (deg), ankle offset
+    (rad) and CoP error (mm, where the CoP is defined)."""
+    simulated = sum(ep["end_time_s"] for ep in episodes)
+    standing = sum(ep["end_time_s"] for ep in episodes if not ep["fallen"])
+
+    def spread(values: np.ndarray, scale: float) -> dict[str, float]:
+        if not len(values):
+            return {}
+        q = np.quantile(values, QUANTILES) * scale
+        return {k: round(float(v), 3) for k, v in zip(QUANTILE_NAMES, q, strict=True)}
+
+    valid = rows[:, 6] > 0.5
+    deg = 180.0 / math.pi
+    return {
+        "robot_time_s": round(simulated, 3),
+        "standing_share": round(standing / simulated, 4) if simulated else 0.0,
+        "platform_roll_deg": spread(rows[:, 0], deg),
+        "platform_pitch_deg": spread(rows[:, 1], deg),
+        "offset_pitch_rad": spread(rows[:, 2], 1.0),
+        "offset_roll_rad": spread(rows[:, 3], 1.0),
+        "cop_error_x_mm": spread(rows[valid, 4] - desired[0], 1e3),
+        "cop_error_y_mm": spread(rows[valid, 5] - desired[1], 1e3),
+    }
+
+
 def collect(
     settings: CollectSettings,
     seed: int,
@@ -239,27 +391,40 @@ def collect(
 
     rng = np.random.default_rng(np.random.SeedSequence([seed, 0x5CE]))
     trial = Trial("hold")  # the loop of a trial; its controller is replaced below
-    trial.controller = RandomActionController(name="controller", hold_steps=settings.hold_steps)
+    policy = settings.controller()
+    random_policy = (
+        policy
+        if settings.policy == "random"
+        else RandomActionController(name="controller", hold_steps=settings.hold_steps)
+    )
     trial.controller_parameters = {"decision_interval": settings.decision_interval}
     parts: list[dict[str, np.ndarray]] = []
     episodes: list[dict[str, Any]] = []
+    coverage: list[np.ndarray] = []
     wall = time.perf_counter()
     try:
         for e in range(settings.episodes):
             fx, fy = rng.uniform(*settings.frequency_hz, size=2)
             mx, my = rng.uniform(*settings.magnitude_deg, size=2) * rng.choice([-1.0, 1.0], 2)
+            # drawn after the platform so that the default settings keep their episodes
+            length = settings.episode_length_s
+            if settings.episode_length_range_s is not None:
+                length = round(float(rng.uniform(*settings.episode_length_range_s)), 2)
             scenario = Scenario(
                 fx=round(float(fx), 4),
                 fy=round(float(fy), 4),
                 mx=round(float(mx), 2),
                 my=round(float(my), 2),
-                duration=settings.episode_length_s,
+                duration=length,
             )
             ep_seed = episode_seed(seed, e)
+            random_actions = settings.random_episode(e)
+            trial.controller = random_policy if random_actions else policy
             master, _ = trial.build(scenario, ep_seed)
-            observer = master.observe(list(RECORDED))
+            observer = master.observe([*RECORDED, *COVERAGE])
             result = master.run()
             frame = observer.to_dataframe()
+            coverage.append(_coverage_rows(frame))
             for component in master.components.values():
                 component.reset()
             if not result.ok:
@@ -278,12 +443,16 @@ def collect(
                     "end_time_s": round(float(result.time), 4),
                     "fallen": fallen,
                     "tuples": len(part["states"]),
+                    **({} if settings.policy == "random" else {"random_actions": random_actions}),
                 }
             )
             if progress is not None:
                 progress(e + 1, settings.episodes)
     finally:
         trial.close()
+        if random_policy is not policy:
+            other = random_policy if trial.controller is policy else policy
+            other.terminate()
     data = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
     counts = np.bincount(data["action_index"], minlength=len(ACTIONS))
     manifest = {
@@ -297,16 +466,20 @@ def collect(
         "simulated_s": round(sum(ep["end_time_s"] for ep in episodes), 3),
         "tuples_per_action_min": int(counts.min()),
         "tuples_per_action_max": int(counts.max()),
+        "coverage": coverage_summary(np.concatenate(coverage), episodes, desired_cop(trial.step)),
         "episodes": episodes,
     }
     return Transitions(manifest=manifest, wall_time_s=time.perf_counter() - wall, **data)
 
 
 __all__ = [
+    "POLICIES",
     "CollectSettings",
+    "PerturbedAnklePDController",
     "RandomActionController",
     "Transitions",
     "action_indices",
     "collect",
+    "coverage_summary",
     "episode_seed",
 ]

@@ -209,6 +209,10 @@ class ReductionRule:
     k_max: int = 10
     k_min: int = 3
     margin: float = 0.02
+    # action indices put in every set besides the low-cost ones (e.g. SMALL_ACTIONS: the
+    # no-change action and ±1 level on each axis, so that a balancer can always hold still
+    # or make the finest correction); the set stays ordered by expected cost
+    always: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
         if not (1 <= self.k_min <= self.k_max) or not math.isfinite(self.margin) or self.margin < 0:
@@ -216,6 +220,8 @@ class ReductionRule:
                 f"reduction rule k_min={self.k_min}, k_max={self.k_max}, margin={self.margin} "
                 "needs 1 <= k_min <= k_max and margin >= 0"
             )
+        if any(int(a) != a or a < 0 for a in self.always):
+            raise HarnessError(f"reduction rule always={self.always!r} needs action indices >= 0")
 
 
 def reduce_actions(
@@ -234,6 +240,21 @@ def reduce_actions(
     within = best <= best[:, :1] + rule.margin
     sizes = np.clip(within.sum(axis=1), min(rule.k_min, k), k)
     filled = np.arange(k)[None, :] < sizes[:, None]
+    if rule.always:
+        forced = np.asarray(rule.always, dtype=np.int64)
+        if forced.max() >= c.shape[1]:
+            raise HarnessError(
+                f"reduction rule always={rule.always!r} names an action beyond {c.shape[1] - 1}"
+            )
+        member = np.zeros(c.shape, dtype=bool)
+        rows = np.broadcast_to(np.arange(c.shape[0])[:, None], order.shape)
+        member[rows[filled], order[filled]] = True
+        member[:, forced] = True
+        sizes = member.sum(axis=1)
+        # the members, cheapest first (ties by action index, as above)
+        order = np.argsort(np.where(member, c, np.inf), axis=1, kind="stable")[:, : sizes.max()]
+        best = np.take_along_axis(c, order, axis=1)
+        filled = np.arange(order.shape[1])[None, :] < sizes[:, None]
     table = np.where(filled, order, -1)
     costs = np.where(filled, best, np.nan)
     return table, costs, sizes

@@ -45,6 +45,37 @@ def test_reduction_rule_margin_caps_and_ties():
         ReductionRule(k_max=2, k_min=3)
 
 
+def test_actions_always_in_the_set_join_it_in_cost_order():
+    costs = np.array(
+        [
+            [0.50, 0.10, 0.11, 0.30, 0.12, 0.10],  # 3 is forced in; 0 and 5 are members
+            [0.90, 0.20, 0.80, 0.85, 0.95, 0.99],  # both forced ones join the k_min pair
+            [0.10, 0.10, 0.10, 0.10, 0.10, 0.10],  # already members: nothing added
+        ]
+    )
+    rule = ReductionRule(k_max=4, k_min=2, margin=0.025, always=(3, 0))
+    table, best, sizes = reduce_actions(costs, rule)
+    assert sizes.tolist() == [6, 4, 4]
+    assert table[0].tolist() == [1, 5, 2, 4, 3, 0]
+    assert table[1].tolist() == [1, 2, 3, 0, -1, -1]
+    assert table[2].tolist() == [0, 1, 2, 3, -1, -1]
+    np.testing.assert_allclose(best[1, :4], [0.20, 0.80, 0.85, 0.90])
+    assert np.isnan(best[1, 4:]).all() and np.isnan(best[2, 4:]).all()
+    with pytest.raises(HarnessError, match="beyond"):
+        reduce_actions(costs, ReductionRule(always=(6,)))
+    with pytest.raises(HarnessError, match="action indices"):
+        ReductionRule(always=(-1,))
+
+
+def test_small_actions_are_no_change_and_one_level_per_axis():
+    from controller.ik import ACTION_LEVELS, NO_CHANGE, SMALL_ACTIONS
+
+    step = ACTION_LEVELS[1] - ACTION_LEVELS[0]
+    got = {tuple(np.round(ACTIONS[i] / step).astype(int)) for i in SMALL_ACTIONS}
+    assert got == {(0, 0), (-1, 0), (1, 0), (0, -1), (0, 1)}
+    assert SMALL_ACTIONS[0] == NO_CHANGE
+
+
 # ---- the artifact -------------------------------------------------------------------------------
 def test_round_trip_without_pickle(tmp_path: Path):
     t = _small_table()
