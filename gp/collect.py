@@ -449,12 +449,12 @@ def collect(
             if progress is not None:
                 progress(e + 1, settings.episodes)
     finally:
-        trial.close()
+        trial.close()  # ends the controller in place; the other policy, if any, here
         if random_policy is not policy:
-            other = random_policy if trial.controller is policy else policy
-            other.terminate()
+            (random_policy if trial.controller is policy else policy).terminate()
     data = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
     counts = np.bincount(data["action_index"], minlength=len(ACTIONS))
+    covered = coverage_summary(np.concatenate(coverage), episodes, desired_cop(trial.step))
     manifest = {
         "format": TRANSITIONS_FORMAT,
         "seed": seed,
@@ -463,10 +463,10 @@ def collect(
         "desired_cop_m": list(desired_cop(trial.step)),
         "tuples": len(data["states"]),
         "falls": int(sum(ep["fallen"] for ep in episodes)),
-        "simulated_s": round(sum(ep["end_time_s"] for ep in episodes), 3),
+        "simulated_s": covered["robot_time_s"],
         "tuples_per_action_min": int(counts.min()),
         "tuples_per_action_max": int(counts.max()),
-        "coverage": coverage_summary(np.concatenate(coverage), episodes, desired_cop(trial.step)),
+        "coverage": covered,
         "episodes": episodes,
     }
     return Transitions(manifest=manifest, wall_time_s=time.perf_counter() - wall, **data)

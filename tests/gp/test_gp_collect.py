@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from controller.ik import ACTION_LEVELS, ACTIONS
 from gp.collect import CollectSettings, collect
 from harness.common.errors import HarnessError, ParameterError
 
@@ -33,11 +34,10 @@ def test_the_perturbed_baseline_stands_where_random_actions_fall(perturbed):
     assert all(ep["fallen"] and ep["end_time_s"] < 5.0 for ep in random)
     # one tuple per 0.1 s decision but the last (its CoP at k + 1 is not recorded)
     assert all(ep["tuples"] == 49 for ep in baseline)
-    # the baseline's decisions are the small actions: ankle-pd's command within ±1 level
+    # the baseline's decisions are small: ankle-pd's nearest level (within one level on this
+    # slow platform) moved by at most one more
     rows = perturbed.episode == 0
-    step = 0.02
-    from controller.ik import ACTIONS
-
+    step = ACTION_LEVELS[1] - ACTION_LEVELS[0]
     assert np.abs(ACTIONS[perturbed.action_index[rows]]).max() <= 2 * step + 1e-12
 
 
