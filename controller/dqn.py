@@ -9,8 +9,10 @@ while it runs; ``harness train dqn`` makes the weights.
 Which weights: the ``weights`` argument, else the file named by the environment variable
 (``NAO_HARNESS_HGP_DQN_WEIGHTS`` / ``NAO_HARNESS_DQN_WEIGHTS``), else the pretrained file in
 ``controller/pretrained/`` (see ``controller/pretrained/README.md`` for how it was made).
-``hgp-dqn`` finds its table as the ``hgp`` controller does, and refuses a table other than
-the one it was trained with (the weights record its SHA-256).
+``hgp-dqn`` finds its table as the ``hgp`` controller does (argument, then
+``NAO_HARNESS_HGP_TABLE``), but its shipped default is ``pretrained/hgp_dqn_table.npz``, the
+paper-state table it was trained with; it refuses a table other than that one (the weights
+record its SHA-256).
 
 Weights are read with ``torch.load(weights_only=True)``: a file cannot run code on loading.
 """
@@ -33,6 +35,9 @@ from harness.common.errors import HarnessError
 from harness.common.io import file_sha256
 
 PRETRAINED = Path(__file__).resolve().parent / "pretrained"
+# The reduced sets hgp-dqn was trained with: a paper-state table (gp.state), kept apart from
+# the hgp controller's table since that one moved to the cop state and 0.5 s decisions.
+DQN_TABLE = PRETRAINED / "hgp_dqn_table.npz"
 
 
 def load_weights(path: Path) -> dict[str, Any]:
@@ -105,7 +110,7 @@ class _GreedyQController(DiscreteActionController):
         if self.use_hgp:
             from controller.hgp import load_table, table_path
 
-            path = table_path(table)
+            path = table_path(table, default=DQN_TABLE)
             hgp_table = load_table(path)
             if payload.get("table_sha256") and file_sha256(path) != payload["table_sha256"]:
                 raise HarnessError(

@@ -34,6 +34,7 @@ from torch import nn
 
 from controller.discrete import DiscreteActionController
 from controller.ik import ACTIONS
+from gp.state import PAPER_STATE
 from harness.common.errors import HarnessError
 from harness.trials.reward import PSI, REWARD_FALL, REWARD_STABLE, rewards
 from harness.trials.reward import in_stable_region as stable_region
@@ -177,6 +178,14 @@ class ActionSets:
 
     def __init__(self, table: ActionTable | None) -> None:
         self.table = table
+        if table is not None and tuple(table.state_names) != PAPER_STATE:
+            # The sets are looked up from S alone at every decision; the cop state's
+            # low-passed CoP error would need the controller's filter (issue of DQN(λ)).
+            raise HarnessError(
+                "DQN(λ) reads the paper's HGP state (q_ap, qd_ap, q_ar, qd_ar); this table "
+                f"uses {', '.join(table.state_names)}: train hgp-dqn with a paper-state table "
+                "(harness train hgp --preset paper-quick)"
+            )
         if table is None:
             self.masks = torch.ones((1, N_ACTIONS), dtype=torch.bool)
             self.members = [np.arange(N_ACTIONS)]

@@ -1,8 +1,14 @@
 """``hgp``: the paper's "HGP only" controller, greedy on the HGP model's expected cost.
 
-At each decision (every ``decision_interval``, :mod:`controller.discrete`) it maps the
-filtered state to the nearest grid state of the reduced action table (:mod:`gp.table`) and
-takes that state's action with the least expected cost (Eq. 9) among its reduced set.
+At each decision (every ``decision_interval``, :mod:`controller.discrete`) it maps its state
+to the nearest grid state of the reduced action table (:mod:`gp.table`) and takes that
+state's action with the least expected cost (Eq. 9) among its reduced set. The table says
+which state (:mod:`gp.state`: the paper's ankle angles and rates, or the low-passed CoP
+error beside the ankle angles, which the controller low-passes at every step as the data
+collection did) and at which decision interval its data and model were made; a
+``decision_interval`` other than the table's is refused, since the model predicts one
+decision of the table's length ahead. The parameter's default is the shipped table's,
+:data:`HGP_DECISION_INTERVAL`.
 
 Which table: the ``table`` argument of the constructor, else the file named by the
 environment variable ``NAO_HARNESS_HGP_TABLE``, else ``controller/pretrained/hgp_table.npz``
@@ -12,6 +18,8 @@ inside the installed package. Make one with ``harness train hgp --preset quick``
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
+from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, ClassVar
 
@@ -20,22 +28,25 @@ import numpy as np
 from controller.discrete import DiscreteActionController
 from controller.ik import ACTIONS
 from harness.common.errors import HarnessError
+from harness.cosim.component import PortInfo
 
 if TYPE_CHECKING:
     from gp.table import ActionTable
 
 TABLE_ENV = "NAO_HARNESS_HGP_TABLE"
 DEFAULT_TABLE = Path(__file__).resolve().parent / "pretrained" / "hgp_table.npz"
+# s, the shipped table's decision interval (docs/decisions.md, "Half-second decisions for the HGP")
+HGP_DECISION_INTERVAL = 0.5
 
 _cache: dict[tuple[str, int, int], ActionTable] = {}
 
 
-def table_path(table: str | Path | None = None) -> Path:
+def table_path(table: str | Path | None = None, default: Path = DEFAULT_TABLE) -> Path:
     """The table file the controller would use (argument, environment, shipped default)."""
     if table is not None:
         return Path(table)
     env = os.environ.get(TABLE_ENV)
-    return Path(env) if env else DEFAULT_TABLE
+    return Path(env) if env else default
 
 
 def load_table(path: Path) -> ActionTable:
@@ -60,20 +71,43 @@ def load_table(path: Path) -> ActionTable:
     return _cache[key]
 
 
+def _with_interval(ports: tuple[PortInfo, ...], interval: float) -> tuple[PortInfo, ...]:
+    return tuple(replace(p, start=interval) if p.name == "decision_interval" else p for p in ports)
+
+
 class HGPController(DiscreteActionController):
     """Greedy on the HGP's expected cost within the reduced set of the nearest grid state."""
 
     description: ClassVar[str] = (
         "HGP only: least expected cost (Eq. 9) in the reduced action set of the nearest state"
     )
+    ports: ClassVar = _with_interval(DiscreteActionController.ports, HGP_DECISION_INTERVAL)
 
     def __init__(self, name: str = "controller", table: str | Path | None = None) -> None:
+        from gp.state import StateReader
+
         super().__init__(name)
         self.table_file = table_path(table)
         self.table = load_table(self.table_file)
+        self.reader = StateReader(self.table.state_names, self.table.cop_time_constant)
         n = self.table.n_states
         # The greedy choice per grid state, precomputed: the control step is a lookup.
         self._best = [int(self.table.best_action(i)) for i in range(n)]
 
+    def on_start(self) -> None:
+        super().on_start()
+        interval, made = self.decision_interval, self.table.decision_interval
+        if abs(interval - made) > 1e-9 * max(1.0, made):
+            raise ValueError(
+                f"decision_interval = {interval!r} s, but the HGP table "
+                f"{str(self.table_file)!r} was made with decisions every {made:g} s; "
+                f"set decision_interval = {made:g}"
+            )
+        self.reader.reset()
+
+    def control(self, t: float, state: np.ndarray) -> Mapping[str, float]:
+        self.reader.advance(state, self.cop_valid, self.cop_desired, self.step)
+        return super().control(t, state)
+
     def choose(self, t: float, state: np.ndarray) -> int:
-        return self._best[self.table.nearest_state(state[2:6])]
+        return self._best[self.table.nearest_state(self.reader.vector(state))]

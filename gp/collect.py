@@ -25,8 +25,10 @@ Tuples, from the master's recording at every decision k (the rows where the cont
 action a_k that the controller chose from it (spread over the interval that follows), and
 the CoP at the next decision k + 1 as measured (from the noisy FSR readings,
 ``cop_next_raw``), as filtered (``cop_next``) and as the plant's true value
-(``cop_next_true``, diagnostics only). Pairs where the CoP is undefined (``cop_valid``
-false at k or k + 1) are dropped.
+(``cop_next_true``, diagnostics only), and the low-passed CoP error ē of the ``cop`` HGP
+state (:mod:`gp.state`) at k and k + 1 (``cop_error_lp``, ``cop_error_lp_next``), run over
+every recorded step as the controller runs it. Pairs where the CoP is undefined
+(``cop_valid`` false at k or k + 1) are dropped.
 """
 
 from __future__ import annotations
@@ -44,6 +46,7 @@ import numpy as np
 from controller.ankle_pd_discrete import DiscreteAnklePDController
 from controller.discrete import DECISION_INTERVAL, DiscreteActionController
 from controller.ik import ACTION_LEVELS, ACTIONS
+from gp.state import COP_TIME_CONSTANT, lowpass_cop_error
 from harness.common.errors import HarnessError, ParameterError
 from harness.common.io import write_json_atomic, write_npz_atomic
 
@@ -168,6 +171,7 @@ class CollectSettings:
     random_share: float = 0.0
     # episode length drawn uniformly from [min, max] (s); None: episode_length_s
     episode_length_range_s: tuple[float, float] | None = None
+    cop_time_constant: float = COP_TIME_CONSTANT  # s, the low-pass of the recorded ē
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.decision_interval) and self.decision_interval > 0):
@@ -198,6 +202,8 @@ class CollectSettings:
                 f"perturb {self.perturb} and uniform {self.uniform} must be shares in [0, 1] "
                 f"with a sum <= 1, and perturb_levels {self.perturb_levels} >= 0"
             )
+        if not (math.isfinite(self.cop_time_constant) and self.cop_time_constant > 0):
+            raise HarnessError(f"cop_time_constant {self.cop_time_constant!r} s must be > 0")
         if self.episode_length_range_s is not None:
             lo, hi = self.episode_length_range_s
             if not (0 < lo <= hi):
@@ -234,27 +240,49 @@ class Transitions:
     episode: np.ndarray  # (n,) episode number
     manifest: dict[str, Any]
     wall_time_s: float = 0.0  # collection time; kept out of the manifest so that it is reproducible
+    # low-passed filtered CoP error ē (gp.state) at k and k + 1 (m); None in older files
+    cop_error_lp: np.ndarray | None = None
+    cop_error_lp_next: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.states.shape[0])
 
     def target(self, source: str) -> np.ndarray:
-        """The CoP(t+1) array named ``source``: ``raw``, ``filtered`` or ``true``."""
+        """The CoP(t+1) array named ``source``: ``raw``, ``filtered`` or ``true``, or the
+        low-passed CoP error ē(t+1) (``lowpass``, relative to the desired CoP)."""
         arrays = {"raw": self.cop_next_raw, "filtered": self.cop_next, "true": self.cop_next_true}
+        if source == "lowpass":
+            return self.lowpass()[1]
         if source not in arrays:
             raise HarnessError(
                 f"CoP target {source!r} is not known; use one of: {', '.join(arrays)}"
             )
         return arrays[source]
 
+    def lowpass(self) -> tuple[np.ndarray, np.ndarray]:
+        """(ē at k, ē at k + 1); a clear error for data collected before they were recorded."""
+        if self.cop_error_lp is None or self.cop_error_lp_next is None:
+            raise HarnessError(
+                "these transitions have no low-passed CoP error (collected by an older "
+                "version); collect them again for the cop HGP state"
+            )
+        return self.cop_error_lp, self.cop_error_lp_next
+
     def save(self, path: Path | str) -> Path:
         """NPZ (arrays only, no pickle) with the manifest as a JSON string inside; the
         manifest is also written next to it as ``<name>.json``."""
         path = Path(path)
+        lowpass = {}
+        if self.cop_error_lp is not None and self.cop_error_lp_next is not None:
+            lowpass = {
+                "cop_error_lp": self.cop_error_lp,
+                "cop_error_lp_next": self.cop_error_lp_next,
+            }
         # Written to a temporary file and renamed: never a half-written artifact.
         write_npz_atomic(
             path,
             format=np.array(TRANSITIONS_FORMAT),
+            **lowpass,
             states=self.states,
             action_index=self.action_index.astype(np.int16),
             cop_next=self.cop_next,
@@ -288,6 +316,12 @@ class Transitions:
             cop=arrays["cop"].astype(np.float64),
             episode=arrays["episode"].astype(np.int64),
             manifest=json.loads(str(arrays["manifest"])),
+            cop_error_lp=arrays["cop_error_lp"].astype(np.float64)
+            if "cop_error_lp" in arrays
+            else None,
+            cop_error_lp_next=arrays["cop_error_lp_next"].astype(np.float64)
+            if "cop_error_lp_next" in arrays
+            else None,
         )
 
 
@@ -306,9 +340,18 @@ def episode_seed(seed: int, episode: int) -> int:
     return int(np.random.SeedSequence([seed, episode]).generate_state(1)[0])
 
 
-def _tuples(frame: pd.DataFrame) -> dict[str, np.ndarray]:
-    """Consecutive decisions' rows -> tuples (s_k, a_k, CoP_{k+1})."""
+def _tuples(
+    frame: pd.DataFrame, desired: tuple[float, float], step: float, time_constant: float
+) -> dict[str, np.ndarray]:
+    """Consecutive decisions' rows -> tuples (s_k, a_k, CoP_{k+1}), with ē at k and k + 1."""
     rows = frame["controller.decision"].to_numpy().astype(bool)
+    every = frame["sensors.cop_valid"].to_numpy().astype(bool)
+    errors = np.stack(
+        [frame["sensors.cop_x"].to_numpy(float) - desired[0],
+         frame["sensors.cop_y"].to_numpy(float) - desired[1]],
+        axis=-1,
+    )  # fmt: skip
+    e_bar = lowpass_cop_error(errors, every, step, time_constant)[rows]
     v = {c: frame[c].to_numpy()[rows] for c in RECORDED}
     valid = v["sensors.cop_valid"].astype(bool)
     keep = valid[:-1] & valid[1:]
@@ -324,6 +367,8 @@ def _tuples(frame: pd.DataFrame) -> dict[str, np.ndarray]:
         "cop_next_raw": raw[1:][keep],
         "cop_next_true": true[1:][keep],
         "cop": cop[:-1][keep],
+        "cop_error_lp": e_bar[:-1][keep],
+        "cop_error_lp_next": e_bar[1:][keep],
     }
 
 
@@ -398,6 +443,7 @@ def collect(
         else RandomActionController(name="controller", hold_steps=settings.hold_steps)
     )
     trial.controller_parameters = {"decision_interval": settings.decision_interval}
+    desired = desired_cop(trial.step)
     parts: list[dict[str, np.ndarray]] = []
     episodes: list[dict[str, Any]] = []
     coverage: list[np.ndarray] = []
@@ -431,7 +477,7 @@ def collect(
                 raise HarnessError(
                     f"data collection episode {e} failed: {result.reason}: {result.message}"
                 )
-            part = _tuples(frame)
+            part = _tuples(frame, desired, trial.step, settings.cop_time_constant)
             part["episode"] = np.full(len(part["states"]), e, dtype=np.int64)
             parts.append(part)
             fallen = bool(frame["plant.fallen"].iloc[-1])

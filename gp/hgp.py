@@ -1,8 +1,10 @@
 """The two-layer hierarchical GP (paper Section 3.2) and the reduced action table (3.3).
 
-Layer 1: one GP per action pair j (121, one batch), input the HGP state
-s = [q_Ap, q̇_Ap, q_Ar, q̇_Ar] (filtered sensors), target CoP(t+1) = (x, y), the two outputs
-independent (Eq. 8): a batch of 121 × 2 GPs, each with its own SE-ARD hyperparameters.
+Layer 1: one GP per action pair j (121, one batch), input the HGP state s (the paper's
+s = [q_Ap, q̇_Ap, q_Ar, q̇_Ar] of filtered sensors, or the ``cop`` state [ē_x, q_Ap, ē_y, q_Ar]
+with the low-passed CoP error, :mod:`gp.state`), target the CoP at the next decision
+(x, y; for the ``cop`` state the low-passed error ē there), the two outputs independent
+(Eq. 8): a batch of 121 × 2 GPs, each with its own SE-ARD hyperparameters.
 Each action's GP is conditioned on at most ``n_max`` of its tuples, chosen by a seeded
 random subset; the hyperparameters are fitted on the first ``n_fit`` of those (the fit costs
 O(n³) per iteration, the conditioning once).
@@ -40,7 +42,8 @@ from gp.exact import (
     fit_hyperparameters,
     se_ard_kernel,
 )
-from gp.table import ActionTable, ReductionRule, reduce_actions
+from gp.state import COP_TIME_CONSTANT, STATE_SPACES
+from gp.table import V1_DECISION_INTERVAL, ActionTable, ReductionRule, reduce_actions
 from harness.common.errors import HarnessError
 
 
@@ -62,6 +65,9 @@ class HGPSettings:
     )
     layer2_chunk: int = 128  # grid states per block of layer 2 (~0.6 MB of RSS per state)
     threads: int | None = None  # torch intra-op threads (None: leave torch's setting)
+    # the table's state space (gp.state.STATE_SPACES): "paper" s = [q_Ap, q̇_Ap, q_Ar, q̇_Ar],
+    # "cop" s = [ē_x, q_Ap, ē_y, q_Ar] with the low-passed CoP error
+    state: str = "paper"
 
     def __post_init__(self) -> None:
         if not (1 <= self.n_min <= self.n_max) or self.n_fit < 1:
@@ -77,6 +83,10 @@ class HGPSettings:
             )
         if self.layer1_chunk < 1 or self.layer2_chunk < 1 or self.layer2_fit_states < 1:
             raise HarnessError("HGP chunk sizes and layer2_fit_states must be >= 1")
+        if self.state not in STATE_SPACES:
+            raise HarnessError(
+                f"HGP state {self.state!r} is not known; known: {', '.join(STATE_SPACES)}"
+            )
 
 
 def _as_tensor(a: np.ndarray | torch.Tensor) -> torch.Tensor:
@@ -284,8 +294,14 @@ def build_table(
     rule: ReductionRule,
     seed: int,
     provenance: dict[str, Any] | None = None,
+    decision_interval: float = V1_DECISION_INTERVAL,
+    cop_time_constant: float = COP_TIME_CONSTANT,
 ) -> HGPResult:
-    """Data -> layer 1 -> grid -> layer 2 -> Eq. 9 -> reduced action table."""
+    """Data -> layer 1 -> grid -> layer 2 -> Eq. 9 -> reduced action table.
+
+    ``states`` are in the order of ``settings.state``'s space (:mod:`gp.state`);
+    ``decision_interval`` and ``cop_time_constant`` are the data's, recorded in the table so
+    that a controller decides as the data did."""
     previous_threads = torch.get_num_threads()
     if settings.threads is not None:
         torch.set_num_threads(settings.threads)
@@ -334,6 +350,9 @@ def build_table(
         costs=best,
         sizes=sizes,
         provenance=info,
+        state_names=STATE_SPACES[settings.state],
+        decision_interval=decision_interval,
+        cop_time_constant=cop_time_constant,
     )
     return HGPResult(result_table, layer1, hyper2, costs, timings)
 

@@ -6,10 +6,16 @@ The artifact is one ``.npz`` file (NumPy arrays only, read with ``allow_pickle=F
 key                shape, dtype                meaning
 =================  ==========================  =============================================
 ``format``         (), str                     ``"nao-harness-hgp-table"``
-``version``        (), int64                   format version (1)
-``state_names``    (4,), str                   ``q_ap, qd_ap, q_ar, qd_ar``
-``grid_levels``    (4, G), float64             the G levels of each state dimension (rad,
-                                               rad/s), increasing; the grid is their
+``version``        (), int64                   format version (2; 1 is still read)
+``state_names``    (4,), str                   the state space (:mod:`gp.state`):
+                                               ``q_ap, qd_ap, q_ar, qd_ar`` (paper) or
+                                               ``cop_err_lp_x, q_ap, cop_err_lp_y, q_ar``
+``decision_interval`` (), float64              s between two decisions of the data and
+                                               the model (version 2; version 1: 0.1)
+``cop_time_constant`` (), float64              s, the ``cop`` state's CoP error low-pass
+                                               (version 2)
+``grid_levels``    (4, G), float64             the G levels of each state dimension (m,
+                                               rad, rad/s), increasing; the grid is their
                                                Cartesian product, C order (last fastest)
 ``actions``        (121, 2), float64           (Δq_Ap, Δq_Ar) of every action (rad),
                                                the order of ``controller.ik.ACTIONS``
@@ -35,12 +41,15 @@ from typing import Any
 
 import numpy as np
 
+from gp.state import COP_TIME_CONSTANT, PAPER_STATE, state_space
 from harness.common.errors import HarnessError
 from harness.common.io import write_npz_atomic
 
 FORMAT = "nao-harness-hgp-table"
-VERSION = 1
-STATE_NAMES = ("q_ap", "qd_ap", "q_ar", "qd_ar")
+VERSION = 2
+READABLE_VERSIONS = (1, 2)
+STATE_NAMES = PAPER_STATE  # the state of version-1 tables
+V1_DECISION_INTERVAL = 0.1  # s: every version-1 table was made with 0.1 s decisions
 
 
 @dataclass
@@ -53,8 +62,17 @@ class ActionTable:
     costs: np.ndarray
     sizes: np.ndarray
     provenance: dict[str, Any] = field(default_factory=dict)
+    state_names: tuple[str, ...] = PAPER_STATE
+    decision_interval: float = V1_DECISION_INTERVAL  # s
+    cop_time_constant: float = COP_TIME_CONSTANT  # s, used by the ``cop`` state only
 
     def __post_init__(self) -> None:
+        self.state_names = tuple(str(n) for n in self.state_names)
+        state_space(self.state_names)  # a clear error for an unknown state
+        if not (math.isfinite(self.decision_interval) and self.decision_interval > 0):
+            raise HarnessError(f"decision interval {self.decision_interval!r} s must be > 0")
+        if not (math.isfinite(self.cop_time_constant) and self.cop_time_constant > 0):
+            raise HarnessError(f"CoP time constant {self.cop_time_constant!r} s must be > 0")
         self._validate()
         levels = self.grid_levels
         self.n_levels = levels.shape[1]
@@ -87,7 +105,7 @@ class ActionTable:
         return np.stack([m.ravel() for m in mesh], axis=-1)
 
     def nearest_state(self, s: Sequence[float] | np.ndarray) -> int:
-        """Index of the grid state nearest to ``s = [q_ap, qd_ap, q_ar, qd_ar]``."""
+        """Index of the grid state nearest to ``s`` (in :attr:`state_names` order)."""
         index = 0
         top = self.n_levels - 1
         for d in range(4):
@@ -124,7 +142,9 @@ class ActionTable:
             path,
             format=np.array(FORMAT),
             version=np.array(VERSION, dtype=np.int64),
-            state_names=np.array(STATE_NAMES),
+            state_names=np.array(self.state_names),
+            decision_interval=np.array(float(self.decision_interval)),
+            cop_time_constant=np.array(float(self.cop_time_constant)),
             grid_levels=self.grid_levels.astype(np.float64),
             actions=self.actions.astype(np.float64),
             table=self.table.astype(np.int16),
@@ -153,11 +173,23 @@ class ActionTable:
         } - arrays.keys()  # fmt: skip
         if missing:
             raise HarnessError(f"HGP table {str(path)!r} lacks {', '.join(sorted(missing))}")
-        if str(arrays["format"]) != FORMAT or int(arrays["version"]) != VERSION:
+        version = int(arrays["version"])
+        if str(arrays["format"]) != FORMAT or version not in READABLE_VERSIONS:
             raise HarnessError(
                 f"HGP table {str(path)!r} has format {str(arrays['format'])!r} version "
-                f"{int(arrays['version'])}; expected {FORMAT!r} version {VERSION}"
+                f"{version}; expected {FORMAT!r} version "
+                + " or ".join(map(str, READABLE_VERSIONS))
             )
+        extra: dict[str, Any] = {}
+        if version >= 2:
+            lacking = {"state_names", "decision_interval", "cop_time_constant"} - arrays.keys()
+            if lacking:
+                raise HarnessError(f"HGP table {str(path)!r} lacks {', '.join(sorted(lacking))}")
+            extra = {
+                "state_names": tuple(str(n) for n in arrays["state_names"]),
+                "decision_interval": float(arrays["decision_interval"]),
+                "cop_time_constant": float(arrays["cop_time_constant"]),
+            }
         try:
             provenance = json.loads(str(arrays["provenance"]))
         except json.JSONDecodeError:
@@ -170,6 +202,7 @@ class ActionTable:
                 costs=arrays["costs"].astype(np.float64),
                 sizes=arrays["sizes"].astype(np.int64),
                 provenance=provenance,
+                **extra,
             )
         except HarnessError as exc:
             raise HarnessError(f"HGP table {str(path)!r}: {exc}") from None
@@ -260,4 +293,12 @@ def reduce_actions(
     return table, costs, sizes
 
 
-__all__ = ["FORMAT", "STATE_NAMES", "VERSION", "ActionTable", "ReductionRule", "reduce_actions"]
+__all__ = [
+    "FORMAT",
+    "READABLE_VERSIONS",
+    "STATE_NAMES",
+    "VERSION",
+    "ActionTable",
+    "ReductionRule",
+    "reduce_actions",
+]

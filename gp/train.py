@@ -2,9 +2,12 @@
 
 Presets (:data:`PRESETS`), one dataclass each holding every setting of the pipeline:
 
-* ``quick``: 1000 episodes (about 7000 tuples, one per 0.1 s decision: random actions
-  topple the robot within a second or so) and at most 200 tuples per action; about ten
-  minutes on 2 cores.
+* ``quick``: the ``cop`` HGP state (:mod:`gp.state`) at one decision per 0.5 s, from 500
+  episodes of data that stand (perturbed ``ankle-pd-discrete``, with random-action episodes
+  interleaved), at most 200 tuples per action, the no-change and one-level actions in every
+  set; under ten minutes on 2 cores. Its table is the ``hgp`` controller's default.
+* ``paper-quick``: the paper's state, random actions, 0.1 s decisions, 1000 episodes (about
+  7000 tuples); the table ``hgp-dqn``'s shipped weights were trained with.
 * ``paper``: episodes of up to 20 000 control steps as in the paper (Section 4.1), 5000 of
   them (10× the paper's count, since here they end at a fall after about a second) and at
   most 500 tuples per action; about an hour on 2 cores, mostly simulation.
@@ -27,7 +30,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from controller.ik import ACTIONS
+from controller.ik import ACTIONS, SMALL_ACTIONS
 from gp.collect import CollectSettings, Transitions, collect
 from gp.cost import CostSettings
 from gp.exact import FitSettings
@@ -60,6 +63,33 @@ class HGPPreset:
 PRESETS: dict[str, HGPPreset] = {
     "quick": HGPPreset(
         name="quick",
+        # Data that stand (docs/decisions.md, "Half-second decisions for the HGP"): 100
+        # episodes of ankle-pd-discrete with random perturbations (40 % of decisions moved by
+        # up to 2 levels, 20 % any action) and, interleaved, 400 random-action episodes so
+        # that every action has tuples; platforms up to the training scenario's 20°.
+        collect=CollectSettings(
+            episodes=500,
+            episode_length_s=20.0,
+            frequency_hz=(0.0333, 0.15),
+            magnitude_deg=(0.0, 20.0),
+            decision_interval=0.5,
+            policy="perturbed-ankle-pd",
+            perturb=0.4,
+            perturb_levels=2,
+            uniform=0.2,
+            random_share=0.8,
+        ),
+        hgp=HGPSettings(n_max=200, n_fit=100, n_min=15, state="cop"),
+        # Λ at twice the stable region's half-widths: the errors the robot shows reach tens
+        # of mm (docs/decisions.md); the picks were the same at 1× and 4×.
+        cost=CostSettings(half_widths=(0.01, 0.02)),
+        rule=ReductionRule(always=SMALL_ACTIONS),
+        target="lowpass",
+    ),
+    "paper-quick": HGPPreset(
+        name="paper-quick",
+        # The paper's state and random data at the quick scale (the preset "quick" was this
+        # until the cop state): the table hgp-dqn's shipped weights were trained with.
         # A random walk of 0.1 s decisions topples the robot within about 1.5 s (15 tuples):
         # 1000 episodes give every one of the 121 actions more than n_min tuples.
         collect=CollectSettings(episodes=1000, episode_length_s=20.0),
@@ -122,6 +152,26 @@ def train(run: HGPTraining) -> TrainResult:
     return train_hgp(run.preset, run.seed, run.out, decision_interval=run.decision_interval)
 
 
+def model_inputs(
+    data: Transitions, preset: HGPPreset, desired: tuple[float, float]
+) -> tuple[np.ndarray, np.ndarray, tuple[float, float]]:
+    """The layer-1 inputs, targets and the cost's target for the preset's state space.
+
+    ``paper``: s = [q_Ap, q̇_Ap, q_Ar, q̇_Ar], target the CoP(t+1) named by ``preset.target``,
+    cost around the desired CoP. ``cop``: s = [ē_x, q_Ap, ē_y, q_Ar], target ē(t+1), cost
+    around zero error (``preset.target`` must be ``lowpass``)."""
+    if preset.hgp.state == "paper":
+        return data.states, data.target(preset.target), desired
+    if preset.target != "lowpass":
+        raise HarnessError(
+            f"the cop HGP state predicts the low-passed CoP error: target must be 'lowpass', "
+            f"not {preset.target!r}"
+        )
+    e_bar, e_bar_next = data.lowpass()
+    states = np.stack([e_bar[:, 0], data.states[:, 0], e_bar[:, 1], data.states[:, 2]], axis=-1)
+    return states, e_bar_next, (0.0, 0.0)
+
+
 def fit_from_data(
     data: Transitions, preset: HGPPreset, seed: int, target: tuple[float, float]
 ) -> HGPResult:
@@ -131,17 +181,21 @@ def fit_from_data(
         "target": preset.target,
         "data": {k: v for k, v in data.manifest.items() if k != "episodes"},
     }
+    states, next_values, cost_target = model_inputs(data, preset, target)
+    made = {**asdict(preset.collect), **data.manifest.get("settings", {})}  # the data's own
     return build_table(
-        data.states,
+        states,
         data.action_index,
-        data.target(preset.target),
+        next_values,
         ACTIONS,
-        target,
+        cost_target,
         preset.hgp,
         preset.cost,
         preset.rule,
         seed=seed,
         provenance=provenance,
+        decision_interval=float(made["decision_interval"]),
+        cop_time_constant=float(made["cop_time_constant"]),
     )
 
 

@@ -51,7 +51,7 @@ def test_training_writes_curve_checkpoint_weights_and_manifest(straight):
     m = json.loads((out / "manifest.json").read_text())
     assert m["steps"] == int(curve["steps"].sum())
     assert m["files"]["weights.pt"] == file_sha256(out / "weights.pt")
-    assert m["table_sha256"] == file_sha256(PRETRAINED / "hgp_table.npz")
+    assert m["table_sha256"] == file_sha256(PRETRAINED / "hgp_dqn_table.npz")
     payload = torch.load(out / "weights.pt", weights_only=True)
     assert json.loads(payload["config"])["lam"] == 0.6
 
@@ -100,7 +100,7 @@ def test_the_kind_of_weights_must_match_the_controller(straight):
 def test_a_table_other_than_the_trained_one_is_refused(straight, tmp_path: Path):
     from gp.table import ActionTable
 
-    t = ActionTable.load(PRETRAINED / "hgp_table.npz")
+    t = ActionTable.load(PRETRAINED / "hgp_dqn_table.npz")
     t.provenance = {"changed": True}
     t.save(tmp_path / "other.npz")
     with pytest.raises(HarnessError, match="not the one the weights"):
@@ -108,7 +108,7 @@ def test_a_table_other_than_the_trained_one_is_refused(straight, tmp_path: Path)
 
 
 def test_pretrained_artifacts_load_by_default_and_are_small():
-    for name in ("hgp_dqn.pt", "dqn.pt", "hgp_table.npz"):
+    for name in ("hgp_dqn.pt", "dqn.pt", "hgp_table.npz", "hgp_dqn_table.npz"):
         path = PRETRAINED / name
         assert path.is_file(), path
         assert path.stat().st_size < 1_000_000, (name, path.stat().st_size)

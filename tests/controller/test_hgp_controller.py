@@ -1,4 +1,5 @@
-"""The ``hgp`` controller: table lookup, errors, and the comparison with ``random`` on the plant."""
+"""The ``hgp`` controller: table lookup, its state and interval, errors, and the shipped table
+balancing on the plant."""
 
 from __future__ import annotations
 
@@ -7,13 +8,20 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from controller.hgp import TABLE_ENV, HGPController, table_path
+from controller.hgp import (
+    DEFAULT_TABLE,
+    HGP_DECISION_INTERVAL,
+    TABLE_ENV,
+    HGPController,
+    table_path,
+)
 from controller.ik import ACTIONS, ik_targets
+from gp.state import COP_STATE
 from gp.table import ActionTable, ReductionRule, reduce_actions
 from harness.common.errors import HarnessError
 
 
-def _table(path: Path, levels: int = 3) -> ActionTable:
+def _table(path: Path, levels: int = 3, **kw) -> ActionTable:
     """A table whose best action at grid state i is i % 121, second best (i + 1) % 121."""
     m = levels**4
     costs = np.ones((m, len(ACTIONS)))
@@ -22,7 +30,8 @@ def _table(path: Path, levels: int = 3) -> ActionTable:
     costs[idx, (idx + 1) % len(ACTIONS)] = 0.2
     table, best, sizes = reduce_actions(costs, ReductionRule(k_max=3, k_min=2, margin=0.0))
     grid = np.stack([np.linspace(-1.0, 1.0, levels) * (d + 1) for d in range(4)])
-    t = ActionTable(grid, ACTIONS.copy(), table, best, sizes, {"test": True})
+    kw.setdefault("decision_interval", HGP_DECISION_INTERVAL)
+    t = ActionTable(grid, ACTIONS.copy(), table, best, sizes, {"test": True}, **kw)
     t.save(path)
     return t
 
@@ -70,76 +79,67 @@ def test_table_for_other_actions_is_refused(tmp_path: Path):
         HGPController(table=tmp_path / "other.npz")
 
 
-# ---- on the plant: HGP only against random -------------------------------------------------------
-# A lean table made in the test: 150 random-action episodes (one decision per 10 ms step,
-# about 14 000 tuples), at most 60 tuples per action, short fits. The quick preset's table
-# is bigger; this one keeps the test near a minute on 2 cores.
-LEAN_EPISODES = 150
+def test_cop_state_is_the_low_passed_error_beside_the_ankle_angles(tmp_path: Path):
+    t = _table(tmp_path / "cop.npz", state_names=COP_STATE)
+    c = HGPController(table=tmp_path / "cop.npz")
+    c.on_start()
+    c.set_value("cop_valid", True)
+    d = c.cop_desired
+    state = np.array([d[0] + 0.5, d[1] - 1.0, 0.3, 9.0, -0.7, 9.0])
+    alpha = c.step / (t.cop_time_constant + c.step)
+    for _ in range(round(c.decision_interval / c.step)):
+        c.control(0.0, state)
+    n = round(c.decision_interval / c.step)
+    e_bar = np.array([0.5, -1.0]) * (1 - (1 - alpha) ** n)
+    np.testing.assert_allclose(c.reader.e_bar, e_bar, rtol=1e-12)
+    c.control(0.0, state)  # the next decision looks up [ē_x, q_Ap, ē_y, q_Ar]
+    i = t.nearest_state([*c.reader.e_bar[:1], 0.3, *c.reader.e_bar[1:], -0.7])
+    assert (c.get_value("action_pitch"), c.get_value("action_roll")) == tuple(ACTIONS[i % 121])
+
+
+def test_a_decision_interval_other_than_the_tables_is_refused(tmp_path: Path):
+    _table(tmp_path / "t.npz", decision_interval=0.2)
+    c = HGPController(table=tmp_path / "t.npz")
+    assert c.decision_interval == HGP_DECISION_INTERVAL  # the shipped table's, by default
+    with pytest.raises(ValueError, match=r"made with decisions every 0.2 s; set decision_int"):
+        c.on_start()
+
+
+def test_hgp_dqn_refuses_a_cop_state_table(tmp_path: Path):
+    from controller.dqn_lambda import ActionSets
+
+    t = _table(tmp_path / "cop.npz", state_names=COP_STATE)
+    with pytest.raises(HarnessError, match="paper's HGP state"):
+        ActionSets(t)
+
+
+# ---- on the plant: the shipped table -------------------------------------------------------------
+# The issue's check of HGP only: it stands on a still, level platform (60 s) in every one of 10
+# seeds, and at 0.0333 Hz, 20° on both axes (30 s) in at least 8 of 10. The table is the
+# shipped one (`harness train hgp --preset quick --seed 0`), as `harness evaluate` uses it.
 SEEDS = range(10)
-STEP = 0.01  # s, the decision interval of this comparison
 
 
-@pytest.fixture(scope="module")
-def comparison(tmp_path_factory: pytest.TempPathFactory) -> dict[str, np.ndarray]:
-    from gp.collect import CollectSettings, collect
-    from gp.cost import CostSettings
-    from gp.exact import FitSettings
-    from gp.hgp import HGPSettings, build_table
+def _hgp_trials(mx: float, duration: float) -> list[dict]:
     from harness.trials.scenario import Scenario
     from harness.trials.trial import Trial
 
-    # The table's cost looks one decision ahead; this comparison keeps the decision at one
-    # 10 ms step, where the estimator was measured to beat random (issue 7). At the default
-    # 0.1 s it does not yet (filtered 0.0741 m against 0.0741 m, standing 0.84 s against
-    # 1.07 s): a cost that looks further ahead is the HGP issue's work.
-    data = collect(CollectSettings(episodes=LEAN_EPISODES, decision_interval=STEP), seed=0)
-    settings = HGPSettings(
-        n_max=60,
-        n_fit=60,
-        n_min=20,
-        layer1_fit=FitSettings(iterations=100),
-        layer2_fit_states=16,
-        layer2_fit=FitSettings(iterations=100, init_lengthscale=2.0),
-    )
-    target = tuple(data.manifest["desired_cop_m"])
-    result = build_table(
-        data.states, data.action_index, data.cop_next_raw, ACTIONS, target, settings,
-        CostSettings(), ReductionRule(), seed=0,
-    )  # fmt: skip
-    path = result.table.save(tmp_path_factory.mktemp("hgp") / "hgp_table.npz")
-    scenario = Scenario(fx=0.0333, fy=0.0333, mx=20.0, my=20.0)
-    rows: dict[str, np.ndarray] = {}
-    for name in ("hgp", "random"):
-        trial = Trial("random", controller_parameters={"decision_interval": STEP})
-        if name == "hgp":  # not registered yet as an entry point: put it in by hand
-            trial.controller = HGPController(name="controller", table=path)
-            trial.controller_name = "hgp"
-        try:
-            summaries = [trial.run(scenario, seed=s, timeseries=False).summary for s in SEEDS]
-        finally:
-            trial.close()
-        rows[name] = np.array(
-            [
-                (s["cop_err_true_mean_m"], s["cop_err_filtered_mean_m"], s["end_time_s"])
-                for s in summaries
-            ]
-        )
-    return rows
+    trial = Trial("hgp")
+    try:
+        scenario = Scenario(fx=0.0333, fy=0.0333, mx=mx, my=mx, duration=duration)
+        return [trial.run(scenario, seed=s, timeseries=False).summary for s in SEEDS]
+    finally:
+        trial.close()
 
 
-def test_hgp_beats_random_on_filtered_cop_error_and_stands_longer(comparison):
-    """0.0333 Hz, 20° on both axes, 10 seeds. The controller sees, and its model predicts, the
-    measured CoP; its filtered CoP error is lower than random's and it stays up longer.
-    Measured (lean table): filtered 0.057 m vs 0.082 m, standing 1.05 s vs 0.68 s."""
-    hgp, rnd = comparison["hgp"].mean(0), comparison["random"].mean(0)
-    assert hgp[1] < rnd[1], (hgp, rnd)
-    assert hgp[2] > rnd[2], (hgp, rnd)
+def test_shipped_hgp_stands_on_a_still_platform_in_every_seed():
+    """Measured: 10 of 10 for 60 s (README, "Model-based estimator")."""
+    assert table_path() == DEFAULT_TABLE
+    rows = _hgp_trials(0.0, 60.0)
+    assert [r["success"] for r in rows] == [True] * len(SEEDS), [r["end_time_s"] for r in rows]
 
 
-def test_hgp_beats_random_on_true_cop_error(comparison):
-    """The plant's true CoP error, by at least 5 %. Measured (lean table): 0.060 m vs 0.073 m.
-    Both still fall within about a second (docs/decisions.md: the one-step cost picks the
-    extreme actions), so counted over the whole 30 s with the error at the fall for the steps
-    after it (Table 1's time-matched mean) HGP only is not better: 0.091 m vs 0.085 m."""
-    hgp, rnd = comparison["hgp"].mean(0), comparison["random"].mean(0)
-    assert hgp[0] < 0.95 * rnd[0], (hgp, rnd)
+def test_shipped_hgp_stands_at_20_degrees_in_8_of_10_seeds():
+    """0.0333 Hz, 20° on both axes, 30 s. Measured: see the README's table."""
+    rows = _hgp_trials(20.0, 30.0)
+    assert sum(r["success"] for r in rows) >= 8, [r["end_time_s"] for r in rows]
