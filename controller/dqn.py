@@ -35,9 +35,6 @@ from harness.common.errors import HarnessError
 from harness.common.io import file_sha256
 
 PRETRAINED = Path(__file__).resolve().parent / "pretrained"
-# The reduced sets hgp-dqn was trained with: a paper-state table (gp.state), kept apart from
-# the hgp controller's table since that one moved to the cop state and 0.5 s decisions.
-DQN_TABLE = PRETRAINED / "hgp_dqn_table.npz"
 
 
 def load_weights(path: Path) -> dict[str, Any]:
@@ -108,7 +105,7 @@ class _GreedyQController(DiscreteActionController):
             raise HarnessError(f"weights {str(self.weights_file)!r} were trained as {kind}")
         hgp_table = None
         if self.use_hgp:
-            from controller.hgp import load_table, table_path
+            from controller.hgp import DQN_TABLE, load_table, table_path
 
             path = table_path(table, default=DQN_TABLE)
             hgp_table = load_table(path)

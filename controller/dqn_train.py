@@ -248,8 +248,7 @@ def load_table_for(preset: DQNPreset, table: Path | None) -> tuple[Any | None, s
     """The reduced action table (hgp-dqn) and its SHA-256; none for DQN(λ) alone."""
     if not preset.dqn.use_hgp:
         return None, None
-    from controller.dqn import DQN_TABLE
-    from controller.hgp import load_table, table_path
+    from controller.hgp import DQN_TABLE, load_table, table_path
 
     path = table_path(table, default=DQN_TABLE)
     return load_table(path), file_sha256(path)

@@ -35,6 +35,9 @@ if TYPE_CHECKING:
 
 TABLE_ENV = "NAO_HARNESS_HGP_TABLE"
 DEFAULT_TABLE = Path(__file__).resolve().parent / "pretrained" / "hgp_table.npz"
+# The reduced sets hgp-dqn was trained with: a paper-state table (gp.state), kept apart from
+# the hgp controller's table since that one moved to the cop state and 0.5 s decisions.
+DQN_TABLE = DEFAULT_TABLE.with_name("hgp_dqn_table.npz")
 # s, the shipped table's decision interval (docs/decisions.md, "Half-second decisions for the HGP")
 HGP_DECISION_INTERVAL = 0.5
 

@@ -11,7 +11,8 @@ from harness.cli.options import training_options
 
 @click.command("hgp")
 @training_options(
-    "Pipeline settings: quick (minutes) or paper (the paper's data budget, hours).",
+    "Pipeline settings: quick (the cop state at 0.5 s decisions, minutes), paper-quick "
+    "(the paper's state and random data, minutes) or paper (the paper's data budget, hours).",
     Path("results/train/hgp"),
     "Folder for transitions.npz, hgp_table.npz and manifest.json.",
 )
@@ -19,11 +20,12 @@ from harness.cli.options import training_options
     "--decision-interval",
     default=None,
     type=float,
-    help="Seconds between two decisions of the data-collection policy [default: 0.1].",
+    help="Seconds between two decisions of the data-collection policy (and of the table) "
+    "[default: the preset's, 0.5 for quick, 0.1 for paper-quick and paper].",
 )
 def hgp(preset: str, seed: int, decision_interval: float | None, out: Path) -> None:
-    """Collect random-action data on the plant, fit the two-layer HGP, write the reduced
-    action table that the `hgp` controller loads."""
+    """Collect data on the plant, fit the two-layer HGP, write the reduced action table that
+    the `hgp` controller loads."""
     from gp.train import HGPTraining, train
     from harness.common.outputs import check_writable
 

@@ -67,7 +67,8 @@ def _float(text: str, name: str) -> float:
     "--decision-interval",
     default=None,
     help="Seconds between two decisions of a discrete-action controller "
-    "(random, hgp, hgp-dqn, dqn, ankle-pd-discrete; default 0.1).",
+    "(random, hgp, hgp-dqn, dqn, ankle-pd-discrete; default 0.1, for hgp its table's: "
+    "0.5 for the shipped one).",
 )
 @click.option("--fx", default="0.0333", show_default=True, help="Roll frequency f_x (Hz).")
 @click.option("--fy", default="0.0333", show_default=True, help="Pitch frequency f_y (Hz).")

@@ -182,7 +182,8 @@ def decision_interval_option() -> Callable:
         "--decision-interval",
         default=None,
         help="Seconds between two decisions of a discrete-action controller "
-        "(random, hgp, hgp-dqn, dqn, ankle-pd-discrete; default 0.1).",
+        "(random, hgp, hgp-dqn, dqn, ankle-pd-discrete; default 0.1, for hgp its table's: "
+        "0.5 for the shipped one).",
     )
 
 
