@@ -31,9 +31,9 @@ def test_ankle_pd_stands_in_every_seed(table: pd.DataFrame):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="not reached with the artifacts retrained at one decision per 0.1 s: hgp-dqn "
-    "1.12 s, hgp 0.96 s, dqn 1.77 s (with one decision per 10 ms step it held: 1.46, 1.24 and "
-    "0.73 s); the HGP's one-decision cost and the reward are the hybrid's open issues",
+    reason="not reached: hgp-dqn 1.12 s, hgp 30.0 s (every seed, since its cop-state table at "
+    "0.5 s decisions), dqn 1.77 s; hgp-dqn still uses the paper-state table at 0.1 s and has "
+    "not been retrained on the new one (the hybrid's open issue)",
 )
 def test_the_hybrid_stands_longer_than_either_half(table: pd.DataFrame):
     """Fine-tuning helps over the HGP's table and over DQN(λ) with the same budget: the mean
@@ -45,7 +45,7 @@ def test_the_hybrid_stands_longer_than_either_half(table: pd.DataFrame):
 @pytest.mark.xfail(
     strict=True,
     reason="not reached with the shipped weights: hgp-dqn falls in every seed after 1.12 s on "
-    "average; its standing-phase true CoP error, 0.052 m, is not below hgp's 0.048 m, and "
+    "average; its standing-phase true CoP error, 0.052 m, is not below hgp's 0.026 m, and "
     "ankle-pd's is 0.022 m (README, 'What the learned controllers reach')",
 )
 def test_the_hybrid_stands_everywhere_with_the_least_cop_error(table: pd.DataFrame):
