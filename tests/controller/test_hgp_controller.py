@@ -115,8 +115,10 @@ def test_hgp_dqn_refuses_a_cop_state_table(tmp_path: Path):
 
 # ---- on the plant: the shipped table -------------------------------------------------------------
 # The issue's check of HGP only: it stands on a still, level platform (60 s) in every one of 10
-# seeds, and at 0.0333 Hz, 20° on both axes (30 s) in at least 8 of 10. The table is the
-# shipped one (`harness train hgp --preset quick --seed 0`), as `harness evaluate` uses it.
+# seeds (here), and at 0.0333 Hz, 20° on both axes (30 s) in at least 8 of 10 (in
+# tests/reproduce/test_pretrained_comparison.py, from the Table 1 run that compares it). The
+# table is the shipped one (`harness train hgp --preset quick --seed 0`), as `harness
+# evaluate` uses it.
 SEEDS = range(10)
 
 
@@ -137,9 +139,3 @@ def test_shipped_hgp_stands_on_a_still_platform_in_every_seed():
     assert table_path() == DEFAULT_TABLE
     rows = _hgp_trials(0.0, 60.0)
     assert [r["success"] for r in rows] == [True] * len(SEEDS), [r["end_time_s"] for r in rows]
-
-
-def test_shipped_hgp_stands_at_20_degrees_in_8_of_10_seeds():
-    """0.0333 Hz, 20° on both axes, 30 s. Measured: see the README's table."""
-    rows = _hgp_trials(20.0, 30.0)
-    assert sum(r["success"] for r in rows) >= 8, [r["end_time_s"] for r in rows]

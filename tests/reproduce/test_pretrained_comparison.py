@@ -13,15 +13,29 @@ CONTROLLERS = ("hgp-dqn", "hgp", "dqn", "ankle-pd")
 
 
 @pytest.fixture(scope="module")
-def table(tmp_path_factory: pytest.TempPathFactory) -> pd.DataFrame:
+def run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out: Path = tmp_path_factory.mktemp("table1") / "t"
     result = run_harness(
         "reproduce", "table1", "--magnitude", "20", "--seeds", "20",
         "--controllers", ",".join(CONTROLLERS), "--out", str(out), "--quiet",
     )  # fmt: skip
     assert result.returncode == 0, result.stderr
-    t = pd.read_csv(out / "table1.csv")
+    return out
+
+
+@pytest.fixture(scope="module")
+def table(run: Path) -> pd.DataFrame:
+    t = pd.read_csv(run / "table1.csv")
     return t[t["source"] == "ours"].set_index("controller")
+
+
+def test_hgp_stands_in_at_least_8_of_the_first_10_seeds(run: Path):
+    """HGP only with the shipped table (the issue's check at 0.0333 Hz, 20°, 30 s). Measured:
+    20 of 20 (README, "Model-based estimator")."""
+    trials = pd.read_csv(run / "table1_trials.csv")
+    hgp = trials[(trials["controller"] == "hgp") & (trials["seed"] < 10)]
+    assert len(hgp) == 10 and (hgp["duration_s"] >= 30.0 - 1e-9).all(), hgp
+    assert hgp["success"].sum() >= 8, hgp[["seed", "standing_time_s"]].to_dict("records")
 
 
 def test_ankle_pd_stands_in_every_seed(table: pd.DataFrame):
