@@ -79,6 +79,13 @@ class AnklePDGains:
 DEFAULT_GAINS = AnklePDGains()
 
 
+def lowpass_error(e_bar: np.ndarray, error: np.ndarray, h: float, tau: float) -> np.ndarray:
+    """One step of h s of the first-order CoP error low-pass ē (time constant tau):
+    ē + h/(tau + h)·(e − ē). The one recursion of ankle-pd, the HGP's ``cop`` state
+    (:mod:`gp.state`) and its data collection, so that all three see the same ē."""
+    return e_bar + h / (tau + h) * (error - e_bar)
+
+
 def gain_ports() -> list[PortInfo]:
     """One parameter port per gain: a system file or an FMU host can retune the controller."""
     return [
@@ -130,7 +137,7 @@ class AnklePDLaw:
             # Without a valid CoP (both feet unloaded) the memory is held, not fed a stale
             # value.
             e = np.array([state[0] - cop_desired[0], state[1] - cop_desired[1]])
-            self.error += h / (self._tau + h) * (e - self.error)
+            self.error = lowpass_error(self.error, e, h, self._tau)
             push = SIGNS * self.error
             # Anti-windup: an axis whose integral sits at a joint limit and is pushed further
             # out stops integrating, and its second integral may only pull back.

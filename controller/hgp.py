@@ -38,7 +38,8 @@ DEFAULT_TABLE = Path(__file__).resolve().parent / "pretrained" / "hgp_table.npz"
 # The reduced sets hgp-dqn was trained with: a paper-state table (gp.state), kept apart from
 # the hgp controller's table since that one moved to the cop state and 0.5 s decisions.
 DQN_TABLE = DEFAULT_TABLE.with_name("hgp_dqn_table.npz")
-# s, the shipped table's decision interval (docs/decisions.md, "Half-second decisions for the HGP")
+# s, the shipped table's decision interval (docs/decisions.md, "The CoP error as HGP state,
+# and half-second decisions for the HGP")
 HGP_DECISION_INTERVAL = 0.5
 
 _cache: dict[tuple[str, int, int], ActionTable] = {}
@@ -107,9 +108,10 @@ class HGPController(DiscreteActionController):
                 f"set decision_interval = {made:g}"
             )
         self.reader.reset()
+        self._desired = self.cop_desired  # a parameter: fixed for the trial
 
     def control(self, t: float, state: np.ndarray) -> Mapping[str, float]:
-        self.reader.advance(state, self.cop_valid, self.cop_desired, self.step)
+        self.reader.advance(state, self.cop_valid, self._desired, self.step)
         return super().control(t, state)
 
     def choose(self, t: float, state: np.ndarray) -> int:

@@ -25,12 +25,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from controller.ankle_pd import DEFAULT_GAINS, lowpass_error
 from harness.common.errors import HarnessError
 
 PAPER_STATE = ("q_ap", "qd_ap", "q_ar", "qd_ar")
 COP_STATE = ("cop_err_lp_x", "q_ap", "cop_err_lp_y", "q_ar")
 STATE_SPACES: dict[str, tuple[str, ...]] = {"paper": PAPER_STATE, "cop": COP_STATE}
-COP_TIME_CONSTANT = 0.25  # s, ankle-pd's error low-pass (controller.ankle_pd.AnklePDGains)
+COP_TIME_CONSTANT = DEFAULT_GAINS.error_time_constant  # s, ankle-pd's error low-pass
 
 
 def state_space(names: tuple[str, ...] | list[str]) -> str:
@@ -47,12 +48,11 @@ def lowpass_cop_error(
 ) -> np.ndarray:
     """ē after each of ``(n, 2)`` CoP errors, one per communication step (the recursion of
     the module text; a step with ``valid`` false holds ē)."""
-    alpha = step / (time_constant + step)
     out = np.empty((len(errors), 2))
     e_bar = np.zeros(2)
     for k, (error, ok) in enumerate(zip(np.asarray(errors, dtype=float), valid, strict=True)):
         if ok:
-            e_bar = e_bar + alpha * (error - e_bar)
+            e_bar = lowpass_error(e_bar, error, step, time_constant)
         out[k] = e_bar
     return out
 
@@ -78,9 +78,8 @@ class StateReader:
         self, state: np.ndarray, cop_valid: bool, desired: tuple[float, float], step: float
     ) -> None:
         if self.space == "cop" and cop_valid:
-            alpha = step / (self.time_constant + step)
             error = np.array([state[0] - desired[0], state[1] - desired[1]])
-            self.e_bar = self.e_bar + alpha * (error - self.e_bar)
+            self.e_bar = lowpass_error(self.e_bar, error, step, self.time_constant)
 
     def vector(self, state: np.ndarray) -> np.ndarray:
         if self.space == "paper":
