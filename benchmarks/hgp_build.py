@@ -2,7 +2,9 @@
 
 Runs on synthetic tuples shaped like the plant's (4-D state, 121 actions, CoP(t+1) of a
 smooth function plus noise), so that it measures the estimator alone, without simulation.
-Layer 2 is the full problem of the paper: 11⁴ = 14 641 grid states × 121 actions × 2 outputs.
+Layer 2 is the full problem of the paper: 11⁴ = 14 641 grid states × 121 actions × 2 outputs,
+then the cost over the horizon (:mod:`gp.horizon`, the quick preset's 2 decisions and 16
+rollouts per state and action by default), which the goal of 60 s for layer 2 includes.
 
 Printed and written to CSV (``--out``, default ``results/benchmarks/hgp_build.csv``), one row
 per stage: wall and CPU seconds, peak Python heap (tracemalloc: Python objects and NumPy
@@ -11,7 +13,8 @@ resident set at its start (``rss_stage_peak_mib``: sampled every 5 ms with psuti
 harness already depends on through dask; it includes torch's tensors). ``rss_peak_mib`` is
 the process's peak so far (``ru_maxrss``).
 
-    python benchmarks/hgp_build.py [--threads 2] [--n-max 200] [--chunk 128] [--out CSV]
+    python benchmarks/hgp_build.py [--threads 2] [--n-max 200] [--chunk 128]
+        [--horizon 2] [--rollouts 16] [--out CSV]
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ from controller.ik import ACTIONS
 from gp.cost import CostSettings, expected_saturating_cost
 from gp.exact import DTYPE
 from gp.hgp import HGPSettings, fit_layer1, fit_layer2, grid_points, layer2_predict, state_grid
+from gp.horizon import horizon_costs
 from gp.table import ReductionRule, reduce_actions
 
 DEFAULT_OUT = Path("results/benchmarks/hgp_build.csv")
@@ -121,6 +125,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--n-max", type=int, default=200, help="tuples per action (layer 1)")
     parser.add_argument("--n-fit", type=int, default=100, help="of them, for the fit")
     parser.add_argument("--chunk", type=int, default=128, help="grid states per layer-2 block")
+    parser.add_argument("--horizon", type=int, default=2, help="decisions the cost sums")
+    parser.add_argument("--rollouts", type=int, default=16, help="paths per state and action")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = parser.parse_args(argv)
@@ -140,7 +146,8 @@ def main(argv: list[str] | None = None) -> int:
         lambda: fit_layer1(states, a_idx, cop, len(ACTIONS), settings, args.seed),
         rows,
     )
-    grid = grid_points(state_grid(states, settings))
+    levels = state_grid(states, settings)
+    grid = grid_points(levels)
     mean1, var1 = measure(
         "layer1_predict", lambda: layer1.predict(grid, chunk=settings.layer1_chunk), rows
     )
@@ -153,13 +160,28 @@ def main(argv: list[str] | None = None) -> int:
         rows,
     )
 
-    def table() -> Any:
-        c = expected_saturating_cost(
-            mean2, var2, torch.tensor([0.002, 0.0], dtype=DTYPE), CostSettings().weights()
-        )
-        return reduce_actions(c.numpy(), ReductionRule())
+    target, weights = torch.tensor([0.002, 0.0], dtype=DTYPE), CostSettings().weights()
 
-    measure("cost_and_table", table, rows)
+    def step_cost(mean: torch.Tensor, var: torch.Tensor) -> torch.Tensor:
+        return expected_saturating_cost(mean, var, target, weights)
+
+    no_change = int(np.flatnonzero((ACTIONS == 0).all(axis=1))[0])
+    costs, _ = measure(
+        "layer2_horizon",
+        lambda: horizon_costs(
+            mean2,
+            var2,
+            levels,
+            ACTIONS,
+            no_change,
+            step_cost,
+            args.horizon,
+            args.rollouts,
+            args.seed + 2,
+        ),
+        rows,
+    )
+    measure("table", lambda: reduce_actions(costs.numpy(), ReductionRule()), rows)
     layer2_total = sum(r["wall_time_s"] for r in rows if r["stage"].startswith("layer2"))
     frame = pd.DataFrame(rows)
     for key, value in {
@@ -168,13 +190,18 @@ def main(argv: list[str] | None = None) -> int:
         "grid_states": grid.shape[0],
         "actions": len(ACTIONS),
         "layer2_chunk": args.chunk,
+        "horizon": args.horizon,
+        "rollouts": args.rollouts,
         "torch": torch.__version__,
         "machine": platform.machine(),
     }.items():
         frame[key] = value
     args.out.parent.mkdir(parents=True, exist_ok=True)
     frame.to_csv(args.out, index=False)
-    print(f"layer 2 total (fit + predict): {layer2_total:.1f} s (goal < 60 s); wrote {args.out}")
+    print(
+        f"layer 2 total (fit + predict + horizon of {args.horizon}): {layer2_total:.1f} s "
+        f"(goal < 60 s); wrote {args.out}"
+    )
     return 0
 
 

@@ -33,12 +33,32 @@ class CostSettings:
 
     half_widths: tuple[float, float] = STABLE_HALF_WIDTHS
     sigma_e: float = 1.0
+    # "expected": Eq. 9 as the paper has it; "cautious": Eq. 9 with each axis's factor
+    # capped at a certain prediction's (cautious_saturating_cost), so that a prediction's
+    # uncertainty cannot lower its cost
+    uncertainty: str = "expected"
 
     def __post_init__(self) -> None:
         if len(self.half_widths) != 2 or min(self.half_widths) <= 0 or self.sigma_e <= 0:
             raise HarnessError(
                 f"cost widths {self.half_widths!r} and sigma_e {self.sigma_e!r} must be positive"
             )
+        if self.uncertainty not in ("expected", "cautious"):
+            raise HarnessError(
+                f"cost uncertainty {self.uncertainty!r} is not known; use 'expected' or 'cautious'"
+            )
+
+    def expected_cost(
+        self,
+        mean: torch.Tensor,
+        var: torch.Tensor,
+        target: torch.Tensor | Sequence[float],
+        weights: torch.Tensor,
+    ) -> torch.Tensor:
+        """One decision's cost of N(mean, diag(var)) by this setting's rule."""
+        if self.uncertainty == "cautious":
+            return cautious_saturating_cost(mean, var, target, weights)
+        return expected_saturating_cost(mean, var, target, weights)
 
     def weights(self, dtype: torch.dtype = torch.float64) -> torch.Tensor:
         """The diagonal of W (1/m²)."""
@@ -94,9 +114,32 @@ def expected_saturating_cost(
     return 1.0 - torch.exp(-0.5 * quad) / torch.sqrt(torch.linalg.det(a))
 
 
+def cautious_saturating_cost(
+    mean: torch.Tensor,
+    var: torch.Tensor,
+    target: torch.Tensor | Sequence[float],
+    weights: torch.Tensor,
+) -> torch.Tensor:
+    """Eq. 9 made non-decreasing in the predictive variance, for diagonal Σ and W.
+
+    Eq. 9 is 1 − Π_i f_i(s_i) with s_i = 1 + σ_i² w_i and f_i(s) = s^(−½) exp(−½ d_i² w_i / s);
+    f_i rises with s while s < d_i² w_i, so a prediction far from the target costs *less*
+    the less certain it is, and a greedy minimiser prefers the actions it knows least about.
+    Here each factor is capped at its value for a certain prediction, min(f_i(s_i), f_i(1)),
+    so the cost never falls below the cost at the mean, never falls as a variance grows, and
+    is Eq. 9 unchanged wherever the uncertainty raises the cost (near the target).
+    """
+    z = torch.as_tensor(target, dtype=mean.dtype)
+    d2w = (mean - z) ** 2 * weights
+    s = 1.0 + var * weights
+    factor = torch.minimum(torch.rsqrt(s) * torch.exp(-0.5 * d2w / s), torch.exp(-0.5 * d2w))
+    return 1.0 - torch.prod(factor, dim=-1)
+
+
 __all__ = [
     "STABLE_HALF_WIDTHS",
     "CostSettings",
+    "cautious_saturating_cost",
     "expected_saturating_cost",
     "saturating_cost",
 ]

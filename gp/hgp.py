@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from gp.cost import CostSettings, expected_saturating_cost
+from gp.cost import CostSettings
 from gp.exact import (
     DTYPE,
     ExactGP,
@@ -42,6 +42,7 @@ from gp.exact import (
     fit_hyperparameters,
     se_ard_kernel,
 )
+from gp.horizon import horizon_costs
 from gp.state import COP_TIME_CONSTANT, STATE_SPACES
 from gp.table import V1_DECISION_INTERVAL, ActionTable, ReductionRule, reduce_actions
 from harness.common.errors import HarnessError
@@ -68,6 +69,11 @@ class HGPSettings:
     # the table's state space (gp.state.STATE_SPACES): "paper" s = [q_Ap, q̇_Ap, q_Ar, q̇_Ar],
     # "cop" s = [ē_x, q_Ap, ē_y, q_Ar] with the low-passed CoP error
     state: str = "paper"
+    # decisions the expected cost is summed over (gp.horizon): the action, then no change;
+    # 1 is the paper's one-step Eq. 9. Needs the cop state (its ankle angles move by the
+    # action, its CoP error is predicted).
+    horizon: int = 1
+    rollouts: int = 64  # sampled paths per (state, action) for the decisions after the first
 
     def __post_init__(self) -> None:
         if not (1 <= self.n_min <= self.n_max) or self.n_fit < 1:
@@ -86,6 +92,15 @@ class HGPSettings:
         if self.state not in STATE_SPACES:
             raise HarnessError(
                 f"HGP state {self.state!r} is not known; known: {', '.join(STATE_SPACES)}"
+            )
+        if self.horizon < 1 or self.rollouts < 1:
+            raise HarnessError(
+                f"HGP horizon = {self.horizon} and rollouts = {self.rollouts} must be >= 1"
+            )
+        if self.horizon > 1 and self.state != "cop":
+            raise HarnessError(
+                f"HGP horizon = {self.horizon} needs the cop state (the paper state's model "
+                "does not predict its next state); use horizon = 1 or state = 'cop'"
             )
 
 
@@ -259,6 +274,14 @@ def layer2_predict(
     return mean2, var2
 
 
+def _no_change(actions: np.ndarray) -> int:
+    """The index of the zero action (the horizon's decisions after the first take it)."""
+    zero = np.flatnonzero(np.all(np.asarray(actions) == 0.0, axis=1))
+    if len(zero) != 1:
+        raise HarnessError("the actions need exactly one no-change action (0, 0)")
+    return int(zero[0])
+
+
 # ---- the whole estimator -----------------------------------------------------------------------
 @dataclass
 class HGPResult:
@@ -269,6 +292,11 @@ class HGPResult:
     layer2_hyper: Hyperparameters
     expected_costs: np.ndarray  # (S, A)
     timings_s: dict[str, float]
+    # the next decision's predictive mean and variance per grid state and action (S, A, 2):
+    # what Eq. 9 and the horizon's rollouts score
+    moments: tuple[torch.Tensor, torch.Tensor]
+    # standard error of the rollout estimate in expected_costs (zero for horizon 1)
+    cost_standard_errors: np.ndarray
 
 
 def _hyper_summary(h: Hyperparameters) -> dict[str, Any]:
@@ -323,11 +351,19 @@ def build_table(
         mean2, var2 = layer2_predict(mean1, var1, actions, hyper2, settings.layer2_chunk)
         timings["layer2_predict_s"] = time.perf_counter() - t0
         t0 = time.perf_counter()
-        costs = (
-            expected_saturating_cost(mean2, var2, torch.tensor(target, dtype=DTYPE), cost.weights())
-            .numpy()
-            .astype(np.float64)
-        )
+        z, w = torch.tensor(target, dtype=DTYPE), cost.weights()
+        one_decision = cost.expected_cost
+
+        def step_cost(mean: torch.Tensor, var: torch.Tensor) -> torch.Tensor:
+            return one_decision(mean, var, z, w)
+
+        total, standard_error = horizon_costs(
+            mean2, var2, levels, actions, _no_change(actions), step_cost,
+            settings.horizon, settings.rollouts, seed + 2,
+        )  # fmt: skip
+        timings["horizon_s"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        costs = total.numpy().astype(np.float64)
         table, best, sizes = reduce_actions(costs, rule)
         timings["table_s"] = time.perf_counter() - t0
     finally:
@@ -354,7 +390,9 @@ def build_table(
         decision_interval=decision_interval,
         cop_time_constant=cop_time_constant,
     )
-    return HGPResult(result_table, layer1, hyper2, costs, timings)
+    return HGPResult(
+        result_table, layer1, hyper2, costs, timings, (mean2, var2), standard_error.numpy()
+    )
 
 
 __all__ = [

@@ -79,10 +79,13 @@ PRESETS: dict[str, HGPPreset] = {
             uniform=0.2,
             random_share=0.8,
         ),
-        hgp=HGPSettings(n_max=200, n_fit=100, n_min=15, state="cop"),
+        # The cost over two decisions (1 s: the action, then no change; gp.horizon), 16
+        # rollouts per state and action (docs/decisions.md, "The horizon").
+        hgp=HGPSettings(n_max=200, n_fit=100, n_min=15, state="cop", horizon=2, rollouts=16),
         # Λ at twice the stable region's half-widths: the errors the robot shows reach tens
-        # of mm (docs/decisions.md); the picks were the same at 1× and 4×.
-        cost=CostSettings(half_widths=(0.01, 0.02)),
+        # of mm (docs/decisions.md); the picks were the same at 1× and 4×. Cautious: a
+        # prediction's uncertainty cannot lower its cost (gp.cost).
+        cost=CostSettings(half_widths=(0.01, 0.02), uncertainty="cautious"),
         rule=ReductionRule(always=SMALL_ACTIONS),
         target="lowpass",
     ),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 import torch
 
@@ -84,3 +85,44 @@ def test_bad_cost_settings_are_refused():
         CostSettings(half_widths=(0.0, 0.01))
     with pytest.raises(HarnessError):
         CostSettings(sigma_e=-1.0)
+
+
+def test_the_cautious_cost_never_falls_as_a_variance_grows():
+    """Eq. 9 falls with the variance where the mean is far from the target (d²w > 1 on an
+    axis); the cautious cost is Eq. 9 where the variance raises it, never below the cost at
+    the mean, and non-decreasing in each axis's variance."""
+    from gp.cost import cautious_saturating_cost
+
+    w = CostSettings().weights()
+    far = torch.tensor([[0.02, 0.0]], dtype=torch.float64)  # 4 half-widths out in x
+    variances = torch.linspace(0.0, 4e-4, 81, dtype=torch.float64)
+    var = torch.stack([variances, torch.full_like(variances, 1e-6)], dim=-1)
+    eq9 = expected_saturating_cost(far.expand_as(var), var, Z.new_zeros(2), w)
+    assert eq9[40] < eq9[0] - 0.01  # the flaw: a wider prediction costs less
+    cautious = cautious_saturating_cost(far.expand_as(var), var, Z.new_zeros(2), w)
+    at_mean = saturating_cost(far, Z.new_zeros(2), w)
+    assert torch.all(cautious >= at_mean - 1e-15)
+    assert torch.all(torch.diff(cautious) >= -1e-15)
+    # near the target the variance raises Eq. 9: the cautious cost is Eq. 9 unchanged
+    rng = torch.Generator().manual_seed(0)
+    near = (
+        0.5
+        * torch.tensor([0.005, 0.010], dtype=torch.float64)
+        * torch.randn(50, 2, generator=rng, dtype=torch.float64).clamp(-1.9, 1.9)
+    )
+    spread = 1e-5 * torch.rand(50, 2, generator=rng, dtype=torch.float64)
+    np.testing.assert_allclose(
+        cautious_saturating_cost(near, spread, Z.new_zeros(2), w),
+        expected_saturating_cost(near, spread, Z.new_zeros(2), w),
+        rtol=1e-12,
+    )
+    # and for every axis and mean: non-decreasing in that axis's variance
+    means = 0.03 * torch.randn(200, 1, 2, generator=rng, dtype=torch.float64)
+    grow = torch.linspace(0.0, 1e-3, 41, dtype=torch.float64)
+    for axis in (0, 1):
+        v = torch.full((200, 41, 2), 2e-5, dtype=torch.float64)
+        v[..., axis] = grow
+        c = cautious_saturating_cost(means.expand(-1, 41, -1), v, Z.new_zeros(2), w)
+        assert torch.all(torch.diff(c, dim=1) >= -1e-15)
+    with pytest.raises(HarnessError, match="uncertainty 'bold' is not known"):
+        CostSettings(uncertainty="bold")

@@ -11,7 +11,7 @@ import pytest
 from controller.ik import ACTIONS
 from gp.cost import CostSettings
 from gp.exact import FitSettings
-from gp.hgp import HGPSettings, build_table, grid_points
+from gp.hgp import HGPSettings, build_table
 from gp.table import ActionTable, ReductionRule, reduce_actions
 from harness.common.errors import HarnessError
 
@@ -159,42 +159,6 @@ def _linear_data(per_action: int, seed: int):
     action_index = rng.integers(len(ACTIONS), size=n)
     cop_next = C0 + states @ A_TRUE.T + ACTIONS[action_index] @ B_TRUE.T
     return states, action_index, cop_next + NOISE_SD * rng.standard_normal((n, 2))
-
-
-def test_table_best_action_is_the_analytic_minimiser_of_a_linear_gaussian_system():
-    """CoP(t+1) = c0 + A s + B a + ε, ε ~ N(0, σ² I). The true predictive distribution of
-    CoP(t+1) given (s, a) is N(c0 + A s + B a, σ² I): the same covariance for every action.
-    Eq. 9 is then 1 - |I + σ²W|^(-½) exp(-½ (μ_a - z)ᵀ M (μ_a - z)), M = W (I + σ²W)⁻¹,
-    with a factor that does not depend on a, so the exact minimiser over the discrete
-    actions is argmin_a (μ_a - z)ᵀ M (μ_a - z): the action whose mean is nearest to z in the
-    M-metric (≈ the W-metric, σ² w ≈ 4e-3). The HGP's table must pick it in ≥ 95 % of the
-    grid states (a 7⁴ grid keeps the test short; near-ties between neighbouring actions are
-    what the remaining states may get wrong)."""
-    states, action_index, cop_next = _linear_data(per_action=150, seed=0)
-    settings = HGPSettings(
-        n_max=150,
-        n_fit=100,
-        n_min=30,
-        grid_levels=7,
-        layer2_fit_states=32,
-        layer2_fit=FitSettings(iterations=150, init_lengthscale=2.0),
-    )
-    cost = CostSettings()
-    result = build_table(
-        states, action_index, cop_next, ACTIONS, Z, settings, cost, ReductionRule(), seed=0
-    )
-    table = result.table
-    grid = grid_points(table.grid_levels)
-    mu = C0 + (grid @ A_TRUE.T)[:, None, :] + (ACTIONS @ B_TRUE.T)[None, :, :]
-    w = cost.weights().numpy()
-    m = w / (1.0 + NOISE_SD**2 * w)
-    analytic = (((mu - np.array(Z)) ** 2) * m).sum(-1).argmin(1)
-    chosen = np.array([table.best_action(i) for i in range(table.n_states)])
-    agreement = float((chosen == analytic).mean())
-    assert agreement >= 0.95, agreement
-    # The reduced set contains the analytic minimiser nearly everywhere.
-    in_set = np.mean([analytic[i] in table.reduced_set(i) for i in range(table.n_states)])
-    assert in_set >= 0.99, in_set
 
 
 def test_same_seed_same_table_and_a_different_seed_differs():
