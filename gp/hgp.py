@@ -19,7 +19,9 @@ output): fitted by maximising the summed marginal likelihood over a seeded rando
 ``layer2_fit_states`` states. Sharing is what makes the 14 641 GPs affordable and well
 posed: 121 targets per state on a regular 11 × 11 action grid are too few to fit 4
 hyperparameters per state reliably. The layer-2 predictive mean and variance at the 121
-actions (the latent f, Eq. 7) feed the expected cost (Eq. 9, :mod:`gp.cost`).
+actions (the latent f, Eq. 7) feed the expected cost (Eq. 9, :mod:`gp.cost`), of the next
+decision or, with ``horizon`` > 1, summed over that many decisions by sampled rollouts of
+the same moments (:mod:`gp.horizon`).
 
 Everything is float64 and seeded: the same data, settings and seed give the same table.
 """
@@ -357,8 +359,10 @@ def build_table(
         def step_cost(mean: torch.Tensor, var: torch.Tensor) -> torch.Tensor:
             return one_decision(mean, var, z, w)
 
+        # a one-decision cost never looks for the no-change action
+        no_change = _no_change(actions) if settings.horizon > 1 else 0
         total, standard_error = horizon_costs(
-            mean2, var2, levels, actions, _no_change(actions), step_cost,
+            mean2, var2, levels, actions, no_change, step_cost,
             settings.horizon, settings.rollouts, seed + 2,
         )  # fmt: skip
         timings["horizon_s"] = time.perf_counter() - t0

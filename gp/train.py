@@ -4,8 +4,10 @@ Presets (:data:`PRESETS`), one dataclass each holding every setting of the pipel
 
 * ``quick``: the ``cop`` HGP state (:mod:`gp.state`) at one decision per 0.5 s, from 500
   episodes of data that stand (perturbed ``ankle-pd-discrete``, with random-action episodes
-  interleaved), at most 200 tuples per action, the no-change and one-level actions in every
-  set; under ten minutes on 2 cores. Its table is the ``hgp`` controller's default.
+  interleaved), at most 200 tuples per action, the expected cost over two decisions (the
+  action, then no change; :mod:`gp.horizon`) in its cautious form, the no-change and
+  one-level actions in every set; under ten minutes on 2 cores. Its table is the ``hgp``
+  controller's default.
 * ``paper-quick``: the paper's state, random actions, 0.1 s decisions, 1000 episodes (about
   7000 tuples); the table ``hgp-dqn``'s shipped weights were trained with.
 * ``paper``: episodes of up to 20 000 control steps as in the paper (Section 4.1), 5000 of
