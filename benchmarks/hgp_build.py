@@ -35,7 +35,7 @@ import pandas as pd
 import psutil
 import torch
 
-from controller.ik import ACTIONS
+from controller.ik import ACTIONS, NO_CHANGE
 from gp.cost import CostSettings, expected_saturating_cost
 from gp.exact import DTYPE
 from gp.hgp import HGPSettings, fit_layer1, fit_layer2, grid_points, layer2_predict, state_grid
@@ -165,7 +165,6 @@ def main(argv: list[str] | None = None) -> int:
     def step_cost(mean: torch.Tensor, var: torch.Tensor) -> torch.Tensor:
         return expected_saturating_cost(mean, var, target, weights)
 
-    no_change = int(np.flatnonzero((ACTIONS == 0).all(axis=1))[0])
     costs, _ = measure(
         "layer2_horizon",
         lambda: horizon_costs(
@@ -173,7 +172,7 @@ def main(argv: list[str] | None = None) -> int:
             var2,
             levels,
             ACTIONS,
-            no_change,
+            NO_CHANGE,
             step_cost,
             args.horizon,
             args.rollouts,

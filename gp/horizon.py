@@ -35,42 +35,6 @@ from harness.common.errors import HarnessError
 
 CostFn = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
 
-# the dimensions of the cop state the model predicts (ē) and the ones the action moves (q)
-PREDICTED = (0, 2)
-MOVED = (1, 3)
-
-
-def multilinear(levels: torch.Tensor, values: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
-    """Values on a 4-D grid interpolated at ``points``.
-
-    ``levels``: ``(4, G)`` increasing levels per dimension; ``values``: ``(G⁴, K)`` in the
-    grid's C order (:func:`gp.hgp.grid_points`); ``points``: ``(N, 4)``, clamped to the
-    grid. Returns ``(N, K)``; exact at the grid states and for functions linear in each
-    dimension.
-    """
-    dims, g = levels.shape
-    if dims != 4 or values.shape[0] != g**4 or points.shape[-1] != 4:
-        raise HarnessError(
-            f"multilinear interpolation needs levels (4, G), values (G⁴, K) and points (N, 4); "
-            f"got {tuple(levels.shape)}, {tuple(values.shape)}, {tuple(points.shape)}"
-        )
-    lower, frac = [], []
-    for d in range(4):
-        lv = levels[d]
-        x = points[:, d].clamp(lv[0], lv[-1]).contiguous()
-        i = (torch.searchsorted(lv, x, right=True) - 1).clamp(0, g - 2)
-        lower.append(i)
-        frac.append((x - lv[i]) / (lv[i + 1] - lv[i]))
-    out = torch.zeros(points.shape[0], values.shape[1], dtype=values.dtype)
-    for corner in itertools.product((0, 1), repeat=4):
-        weight = torch.ones(points.shape[0], dtype=values.dtype)
-        flat = torch.zeros(points.shape[0], dtype=torch.int64)
-        for d, c in enumerate(corner):
-            weight = weight * (frac[d] if c else 1.0 - frac[d])
-            flat = flat * g + lower[d] + c
-        out += weight[:, None] * values[flat]
-    return out
-
 
 def _cell(levels: torch.Tensor, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """The lower grid index and the fraction towards the next level, clamped to the grid."""
@@ -102,8 +66,8 @@ def horizon_costs(
     so the interpolation along them depends only on the grid's ankle levels and the action:
     it is done once per (q_Ap level, q_Ar level, action), giving a 2-D slab over the ē
     levels that every rollout of those states then interpolates bilinearly. The same numbers
-    as :func:`multilinear` over all four dimensions, four gathers per point instead of
-    sixteen.
+    as interpolating all four dimensions at each point (the tests check it), with four
+    gathers per point instead of sixteen.
     """
     if horizon < 1 or rollouts < 1:
         raise HarnessError(f"horizon = {horizon} and rollouts = {rollouts} must be >= 1")
@@ -163,4 +127,4 @@ def horizon_costs(
     return first + later, spread / rollouts**0.5
 
 
-__all__ = ["MOVED", "PREDICTED", "horizon_costs", "multilinear"]
+__all__ = ["horizon_costs"]

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import click
 
-from harness.cli.options import OutPath
+from harness.cli.options import OutPath, decision_interval_option
 from harness.common.errors import HarnessError
 
 
@@ -63,13 +63,7 @@ def _float(text: str, name: str) -> float:
     show_default=True,
     help="Registered controller name (see `harness controllers`) or a path to an FMU.",
 )
-@click.option(
-    "--decision-interval",
-    default=None,
-    help="Seconds between two decisions of a discrete-action controller "
-    "(random, hgp, hgp-dqn, dqn, ankle-pd-discrete; default 0.1, for hgp its table's: "
-    "0.5 for the shipped one).",
-)
+@decision_interval_option()
 @click.option("--fx", default="0.0333", show_default=True, help="Roll frequency f_x (Hz).")
 @click.option("--fy", default="0.0333", show_default=True, help="Pitch frequency f_y (Hz).")
 @click.option("--mx", default="5", show_default=True, help="Roll magnitude m_x (deg).")

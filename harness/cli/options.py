@@ -24,6 +24,17 @@ class OutPath(click.Path):
         return super().convert(value, param, ctx)
 
 
+def decision_interval_option() -> Callable[[F], F]:
+    """``--decision-interval`` of the commands that run trials (evaluate, sweeps, reproduce)."""
+    return click.option(
+        "--decision-interval",
+        default=None,
+        help="Seconds between two decisions of a discrete-action controller "
+        "(random, hgp, hgp-dqn, dqn, ankle-pd-discrete; default 0.1, for hgp its table's: "
+        "0.5 for the shipped one).",
+    )
+
+
 def scale_option(f: F) -> F:
     """``--scale quick|paper`` (default quick); the experiment turns it into sizes with
     :func:`harness.reproduce.scales.resolve_scale`."""

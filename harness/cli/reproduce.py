@@ -24,13 +24,12 @@ from typing import Any
 
 import click
 
-from harness.cli.options import OutPath, scale_option
+from harness.cli.options import OutPath, decision_interval_option, scale_option
 from harness.cli.sweep import (
     apply_options,
     check_controller,
     check_seeds,
     controller_with_options,
-    decision_interval_option,
     duration_fields,
     duration_option_list,
     executor_fields,

@@ -16,7 +16,7 @@ from typing import Any
 
 import click
 
-from harness.cli.options import OutPath
+from harness.cli.options import OutPath, decision_interval_option
 from harness.common.errors import HarnessError
 from harness.reproduce import paper
 from harness.sweeps import orchestrate, ranges
@@ -175,16 +175,6 @@ def executor_fields(kw: dict[str, Any]) -> dict[str, Any]:
         "log_trials": kw.pop("log_trials"),
         "quiet": kw.pop("quiet"),
     }
-
-
-def decision_interval_option() -> Callable:
-    return click.option(
-        "--decision-interval",
-        default=None,
-        help="Seconds between two decisions of a discrete-action controller "
-        "(random, hgp, hgp-dqn, dqn, ankle-pd-discrete; default 0.1, for hgp its table's: "
-        "0.5 for the shipped one).",
-    )
 
 
 def controller_with_options(controller: str, decision_interval: str | None) -> str:

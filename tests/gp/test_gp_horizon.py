@@ -11,21 +11,21 @@
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
 
-from controller.ik import ACTIONS
+from controller.ik import ACTIONS, NO_CHANGE
 from gp.cost import CostSettings, expected_saturating_cost, saturating_cost
 from gp.exact import FitSettings
 from gp.hgp import HGPSettings, build_table, grid_points
-from gp.horizon import horizon_costs, multilinear
+from gp.horizon import horizon_costs
 from gp.table import ReductionRule
 from harness.common.errors import HarnessError
 
-NO_CHANGE = int(np.flatnonzero((ACTIONS == 0).all(axis=1))[0])
 COST = CostSettings(half_widths=(0.01, 0.02))
 W = COST.weights()
 Z = torch.zeros(2, dtype=torch.float64)
@@ -37,6 +37,35 @@ def _eq9(mean: torch.Tensor, var: torch.Tensor) -> torch.Tensor:
 
 
 # ---- interpolation ------------------------------------------------------------------------------
+def multilinear(levels: torch.Tensor, values: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
+    """Values on a 4-D grid interpolated at ``points``: the reference the rollouts' slabs
+    are checked against, written independently of gp.horizon.
+
+    ``levels``: ``(4, G)`` increasing levels per dimension; ``values``: ``(G⁴, K)`` in the
+    grid's C order (:func:`gp.hgp.grid_points`); ``points``: ``(N, 4)``, clamped to the
+    grid. Returns ``(N, K)``; exact at the grid states and for functions linear in each
+    dimension.
+    """
+    dims, g = levels.shape
+    assert dims == 4 and values.shape[0] == g**4 and points.shape[-1] == 4
+    lower, frac = [], []
+    for d in range(4):
+        lv = levels[d]
+        x = points[:, d].clamp(lv[0], lv[-1]).contiguous()
+        i = (torch.searchsorted(lv, x, right=True) - 1).clamp(0, g - 2)
+        lower.append(i)
+        frac.append((x - lv[i]) / (lv[i + 1] - lv[i]))
+    out = torch.zeros(points.shape[0], values.shape[1], dtype=values.dtype)
+    for corner in itertools.product((0, 1), repeat=4):
+        weight = torch.ones(points.shape[0], dtype=values.dtype)
+        flat = torch.zeros(points.shape[0], dtype=torch.int64)
+        for d, c in enumerate(corner):
+            weight = weight * (frac[d] if c else 1.0 - frac[d])
+            flat = flat * g + lower[d] + c
+        out += weight[:, None] * values[flat]
+    return out
+
+
 def _levels(g: int = 5) -> np.ndarray:
     return np.stack([np.linspace(-1.0 - d, 2.0 + 0.5 * d, g) for d in range(4)])
 
