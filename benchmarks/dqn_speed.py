@@ -5,17 +5,23 @@ Training, measured in one run:
 * ``update``: one minibatch gradient step (Eq. 17/19) on a filled replay memory, alone;
 * ``refresh``: recomputing every λ-return of a full memory (Algorithm 1 over D), alone;
 * ``closed loop``: whole training episodes on the plant (``harness train dqn``'s own loop:
-  plant, sensors, master, acting, T and D, learning), steps per second of wall time.
+  plant, sensors, master, acting, T and D, learning), decisions per second of wall time,
+  one run alone;
+* ``closed loop, 2 processes``: the two runs (``hgp-dqn`` and ``dqn``) at once, one process
+  each, as ``harness reproduce fig4b``/``fig5`` spread their seeds over the cores: decisions
+  per second in all and per core, and the ratio to one run alone.
 
 Decisions: the time of one control decision of each controller on recorded states (the
 filtered states of a real trial), in µs, and its ratio to the ``hgp`` table lookup:
 ``hgp-dqn`` (Q-network, argmax within the reduced set), ``dqn`` (argmax over 121),
 ``hgp`` (table lookup) and ``ankle-pd`` (its control law). The decision of hgp-dqn and dqn
-is :meth:`controller.dqn._GreedyQController.decide`; ``control`` adds the IK.
+is :meth:`controller.dqn._GreedyQController.decide` on X (the recorded S with ē and a_prev
+zero); ``control`` adds the IK. In the rows of the two processes, ``ratio_to_hgp`` holds the
+ratio to the same run alone.
 
 Prints a table and writes a CSV::
 
-    python benchmarks/dqn_speed.py [--episodes 20] [--repeats 5] [--out FILE.csv]
+    python benchmarks/dqn_speed.py [--episodes 5] [--repeats 5] [--out FILE.csv]
 """
 
 from __future__ import annotations
@@ -32,7 +38,7 @@ import numpy as np
 import pandas as pd
 import torch
 
-from controller.dqn_lambda import DQNConfig, DQNLambda
+from controller.dqn_lambda import OBSERVATION, DQNConfig, DQNLambda, observation
 from harness.common.io import write_csv_atomic
 
 DEFAULT_OUT = Path("results/benchmarks/dqn_speed.csv")
@@ -46,10 +52,10 @@ def _filled_agent(n: int, use_hgp: bool) -> DQNLambda:
     agent = DQNLambda(DQNConfig(use_hgp=use_hgp, memory_size=n), (0.0, 0.0), table, seed=0)
     rng = np.random.default_rng(0)
     block = {
-        "state": rng.normal(scale=0.1, size=(n, 6)).astype(np.float32),
+        "state": rng.normal(scale=0.1, size=(n, len(OBSERVATION))).astype(np.float32),
         "action": rng.integers(121, size=n),
         "reward": rng.random(n),
-        "next_state": rng.normal(scale=0.1, size=(n, 6)).astype(np.float32),
+        "next_state": rng.normal(scale=0.1, size=(n, len(OBSERVATION))).astype(np.float32),
         "next_set": rng.integers(table.n_states if table else 1, size=n),
         "terminal": rng.random(n) < 0.01,
         "block_end": rng.random(n) < 0.05,
@@ -88,18 +94,43 @@ def bench_updates(repeats: int) -> list[dict]:
     ]
 
 
-def bench_closed_loop(episodes: int) -> list[dict]:
+def _train_once(use_hgp: bool, episodes: int) -> dict:
     from controller.dqn_train import make_preset, train_dqn
 
-    rows = []
+    torch.set_num_threads(1)
+    preset = make_preset("quick", use_hgp=use_hgp, episodes=episodes)
+    with tempfile.TemporaryDirectory() as tmp:
+        t = time.perf_counter()
+        m = train_dqn(preset, seed=0, out=Path(tmp) / "run").manifest
+    return {"steps": m["steps"], "wall": time.perf_counter() - t}
+
+
+def bench_closed_loop(episodes: int) -> list[dict]:
+    from concurrent.futures import ProcessPoolExecutor
+
+    rows, alone = [], {}
     for use_hgp in (True, False):
-        preset = make_preset("quick", use_hgp=use_hgp, episodes=episodes)
-        with tempfile.TemporaryDirectory() as tmp:
-            result = train_dqn(preset, seed=0, out=Path(tmp) / "run")
-        m = result.manifest
         name = "hgp-dqn" if use_hgp else "dqn"
-        setting = f"{name}: {episodes} episodes, {m['steps']} steps"
-        rows.append(_row("closed loop", setting, m["steps"], 1, [m["steps_per_s"]], 1, "steps/s"))
+        run = _train_once(use_hgp, episodes)
+        alone[name] = run["steps"] / run["wall"]
+        setting = f"{name}: {episodes} episodes, {run['steps']} decisions, alone"
+        rows.append(_row("closed loop", setting, run["steps"], 1, [alone[name]], 1, "decisions/s"))
+    # Both at once, one process each (as the learning figures run their seeds).
+    with ProcessPoolExecutor(2) as pool:
+        t = time.perf_counter()
+        runs = list(pool.map(_train_once, (True, False), (episodes, episodes)))
+        wall = time.perf_counter() - t
+    total = sum(r["steps"] for r in runs)
+    each = [r["steps"] / r["wall"] for r in runs]
+    for name, rate in zip(("hgp-dqn", "dqn"), each, strict=True):
+        row = _row("closed loop, 2 processes", f"{name}, beside the other", 1, 1, [rate], 1,
+                   "decisions/s")  # fmt: skip
+        row["ratio_to_hgp"] = round(rate / alone[name], 2)  # here: against the run alone
+        rows.append(row)
+    rows.append(_row("closed loop, 2 processes", "both: decisions per core", total, 1,
+                     [total / wall / 2], 1, "decisions/s/core"))  # fmt: skip
+    rows.append(_row("closed loop, 2 processes", "both: in all", total, 1, [total / wall], 1,
+                     "decisions/s"))  # fmt: skip
     return rows
 
 
@@ -124,7 +155,8 @@ def bench_decisions(repeats: int) -> list[dict]:
         c = load_class(name)(name="controller")
         c.exit_initialization()
         if hasattr(c, "decide"):
-            it = iter(np.tile(states, (repeats + 1, 1)))
+            xs = np.array([observation(s) for s in states])
+            it = iter(np.tile(xs, (repeats + 1, 1)))
             timings[name] = _timed(lambda c=c, it=it: c.decide(next(it)), len(states), repeats)
         else:  # the whole control law is the decision
             it = iter(np.tile(states, (repeats + 1, 1)))
@@ -155,7 +187,7 @@ def _row(what, setting, count, repeats, values, scale, unit) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--episodes", type=int, default=20, help="closed-loop episodes (20)")
+    parser.add_argument("--episodes", type=int, default=5, help="closed-loop episodes (5)")
     parser.add_argument("--repeats", type=int, default=5, help="repeats of each timing (5)")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"CSV ({DEFAULT_OUT})")
     args = parser.parse_args()

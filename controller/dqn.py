@@ -1,18 +1,20 @@
 """``hgp-dqn`` (the paper's hybrid) and ``dqn`` (DQN(λ) alone): greedy on a trained Q-network.
 
 At each decision (every ``decision_interval``, :mod:`controller.discrete`) the controller
-evaluates Q(S, ·) on the filtered 6-D state S and takes the action of largest value among
-the allowed ones: for ``hgp-dqn`` the HGP's reduced set of
-the nearest grid state (:mod:`gp.table`), for ``dqn`` all 121 actions. Nothing is learned
-while it runs; ``harness train dqn`` makes the weights.
+evaluates Q(X, ·) on what the agent saw in training, X = [S, ē, a_prev]
+(:data:`controller.dqn_lambda.OBSERVATION`: the filtered 6-D state S, the low-passed CoP
+error kept every step, the previous action), and takes the action of largest value among
+the allowed ones: for ``hgp-dqn`` the HGP's reduced set of the nearest grid state
+(:mod:`gp.table`), for ``dqn`` all 121 actions. Nothing is learned while it runs; ``harness
+train dqn`` makes the weights. Its ``decision_interval`` defaults to the shipped weights'
+(0.5 s) and must be the one its weights were trained at.
 
 Which weights: the ``weights`` argument, else the file named by the environment variable
 (``NAO_HARNESS_HGP_DQN_WEIGHTS`` / ``NAO_HARNESS_DQN_WEIGHTS``), else the pretrained file in
 ``controller/pretrained/`` (see ``controller/pretrained/README.md`` for how it was made).
 ``hgp-dqn`` finds its table as the ``hgp`` controller does (argument, then
-``NAO_HARNESS_HGP_TABLE``), but its shipped default is ``pretrained/hgp_dqn_table.npz``, the
-paper-state table it was trained with; it refuses a table other than that one (the weights
-record its SHA-256).
+``NAO_HARNESS_HGP_TABLE``, then the shipped ``pretrained/hgp_table.npz``) and refuses a table
+other than the one it was trained with (the weights record its SHA-256).
 
 Weights are read with ``torch.load(weights_only=True)``: a file cannot run code on loading.
 """
@@ -28,9 +30,16 @@ from typing import Any, ClassVar
 import numpy as np
 import torch
 
-from controller.discrete import DiscreteActionController
-from controller.dqn_lambda import ActionSets, DQNConfig, QNetwork, greedy_action
+from controller.discrete import DECISION_INTERVAL, DiscreteActionController
+from controller.dqn_lambda import (
+    ActionSets,
+    DQNConfig,
+    ObservationTracker,
+    QNetwork,
+    greedy_action,
+)
 from controller.dqn_train import WEIGHTS_FORMAT, WEIGHTS_VERSION
+from controller.hgp import HGP_DECISION_INTERVAL, with_interval
 from harness.common.errors import HarnessError
 from harness.common.io import file_sha256
 
@@ -70,7 +79,7 @@ def build_network(payload: Mapping[str, Any], path: Path) -> tuple[QNetwork, DQN
         raise HarnessError(
             f"weights {str(path)!r}: configuration unreadable ({type(exc).__name__})"
         ) from None
-    q = QNetwork(config.hidden, (cop[0], cop[1]), config.q_scale)
+    q = QNetwork(config.hidden, (cop[0], cop[1]), config.q_scale, config.inputs)
     try:
         q.load_state_dict(payload["q"])
     except (RuntimeError, KeyError, TypeError) as exc:
@@ -82,12 +91,22 @@ def build_network(payload: Mapping[str, Any], path: Path) -> tuple[QNetwork, DQN
     return q, config
 
 
+def trained_interval(payload: Mapping[str, Any]) -> float:
+    """The decision interval (s) the weights were trained at (their provenance's preset)."""
+    try:
+        preset = json.loads(payload["provenance"]).get("preset", {})
+        return float(preset.get("decision_interval", DECISION_INTERVAL))
+    except (KeyError, TypeError, ValueError, AttributeError, json.JSONDecodeError):
+        return DECISION_INTERVAL
+
+
 class _GreedyQController(DiscreteActionController):
     """Greedy on Q within the allowed set; subclasses say which set and which weights."""
 
     use_hgp: ClassVar[bool] = True
     weights_env: ClassVar[str] = ""
     default_weights: ClassVar[str] = ""
+    ports: ClassVar = with_interval(DiscreteActionController.ports, HGP_DECISION_INTERVAL)
 
     def __init__(
         self,
@@ -105,9 +124,9 @@ class _GreedyQController(DiscreteActionController):
             raise HarnessError(f"weights {str(self.weights_file)!r} were trained as {kind}")
         hgp_table = None
         if self.use_hgp:
-            from controller.hgp import DQN_TABLE, load_table, table_path
+            from controller.hgp import load_table, table_path
 
-            path = table_path(table, default=DQN_TABLE)
+            path = table_path(table)
             hgp_table = load_table(path)
             if payload.get("table_sha256") and file_sha256(path) != payload["table_sha256"]:
                 raise HarnessError(
@@ -115,13 +134,33 @@ class _GreedyQController(DiscreteActionController):
                     f"{str(self.weights_file)!r} were trained with"
                 )
         self.sets = ActionSets(hgp_table)
+        self.trained_interval = trained_interval(payload)
+        self.tracker = ObservationTracker()
 
-    def decide(self, state: np.ndarray) -> int:
-        """The greedy action index for S (what one decision costs, benchmarked)."""
-        return greedy_action(self.q, self.sets, state, self.sets.index(state))
+    def on_start(self) -> None:
+        super().on_start()
+        interval, made = self.decision_interval, self.trained_interval
+        if abs(interval - made) > 1e-9 * max(1.0, made):
+            raise ValueError(
+                f"decision_interval = {interval!r} s, but the weights "
+                f"{str(self.weights_file)!r} were trained with decisions every {made:g} s; "
+                f"set decision_interval = {made:g}"
+            )
+        self.tracker.reset()
+        self._desired = self.cop_desired  # a parameter: fixed for the trial
+
+    def control(self, t: float, state: np.ndarray) -> Mapping[str, float]:
+        self.tracker.advance(state, self.cop_valid, self._desired, self.step)
+        return super().control(t, state)
+
+    def decide(self, x: np.ndarray) -> int:
+        """The greedy action index for X (what one decision costs, benchmarked)."""
+        return greedy_action(self.q, self.sets, x, self.sets.index(x))
 
     def choose(self, t: float, state: np.ndarray) -> int:
-        return self.decide(state)
+        action = self.decide(self.tracker.observe(state))
+        self.tracker.taken(action)
+        return action
 
 
 class HGPDQNController(_GreedyQController):

@@ -15,10 +15,12 @@ together as Algorithm 2 does:
 * every C steps all λ-returns in D are recomputed with the current network. There is no
   target network: this refresh is what keeps the targets stable (Daley & Amato 2019).
 
-The agent is a controller component (:class:`LearningController`) inside the harness's own
-closed loop (:class:`harness.trials.trial.Trial`): the plant, sensors and master that every other
-controller meets. :mod:`controller.dqn_train` runs the episodes, writes curves and
-checkpoints.
+The agent decides on X = [S, ē, a_prev] (:data:`OBSERVATION`): S as the paper has it, the
+low-passed CoP error ē that a ``cop``-state HGP table is indexed by, and the previous action;
+the network reads the parts :attr:`DQNConfig.inputs` names (the paper: S alone).
+:mod:`controller.dqn_train` runs the episodes in the harness's own closed loop (the
+Gymnasium environment :class:`harness.trials.envs.PlatformBalanceEnv`: the plant, sensors and
+master that every other controller meets) and writes curves and checkpoints.
 """
 
 from __future__ import annotations
@@ -32,9 +34,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from controller.discrete import DiscreteActionController
 from controller.ik import ACTIONS
-from gp.state import PAPER_STATE
+from gp.state import COP_STATE, StateReader, state_space
 from harness.common.errors import HarnessError
 from harness.trials.reward import PSI, REWARD_FALL, REWARD_STABLE, rewards
 from harness.trials.reward import in_stable_region as stable_region
@@ -43,9 +44,53 @@ if TYPE_CHECKING:
     from gp.table import ActionTable
 
 N_ACTIONS = len(ACTIONS)
+# What the agent observes at a decision, X = [S, ē, a_prev]: the 6-D state S the controller
+# reads, the CoP error low-passed as ankle-pd and the HGP's cop state low-pass it
+# (controller.ankle_pd.lowpass_error, T = COP_TIME_CONSTANT) and the previous decision's
+# action (rad). The network reads the parts DQNConfig.inputs names; the action sets read the
+# table's state from X (a cop-state table needs ē).
+OBSERVATION = (
+    "cop_x", "cop_y", "q_ap", "qd_ap", "q_ar", "qd_ar",  # S
+    "cop_err_lp_x", "cop_err_lp_y",  # ē
+    "previous_action_pitch", "previous_action_roll",  # a_prev
+)  # fmt: skip
+INPUTS: dict[str, slice] = {
+    "state": slice(0, 6),
+    "cop_lowpass": slice(6, 8),
+    "previous_action": slice(8, 10),
+}
 # Fixed input scaling of the Q-network: the CoP error (m) and the ankle angles (rad) and
-# rates (rad/s) of a standing robot, so that the network sees numbers of order one.
-STATE_SCALE = np.array([0.02, 0.02, 0.3, 2.0, 0.3, 2.0])
+# rates (rad/s) of a standing robot, the low-passed error (m) and the largest action (rad),
+# so that the network sees numbers of order one.
+OBSERVATION_SCALE = np.array([0.02, 0.02, 0.3, 2.0, 0.3, 2.0, 0.02, 0.02, 0.1, 0.1])
+STATE_SCALE = OBSERVATION_SCALE[:6]
+
+
+def as_observation(x: np.ndarray) -> np.ndarray:
+    """X from X, or from S alone (ē and a_prev zero, what the paper's agent knows)."""
+    x = np.asarray(x)
+    if x.shape == (len(OBSERVATION),):
+        return x
+    if x.shape == (6,):
+        return observation(x)
+    raise HarnessError(f"an observation has 6 (S) or {len(OBSERVATION)} (X) values, not {x.shape}")
+
+
+def input_columns(inputs: tuple[str, ...]) -> np.ndarray:
+    """The columns of X (OBSERVATION) that the inputs ``inputs`` name, in that order."""
+    return np.concatenate([np.arange(len(OBSERVATION))[INPUTS[name]] for name in inputs])
+
+
+def observation(
+    state: np.ndarray,
+    cop_error_lp: np.ndarray | tuple[float, float] = (0.0, 0.0),
+    previous_action: np.ndarray | tuple[float, float] = (0.0, 0.0),
+) -> np.ndarray:
+    """X = [S, ē, a_prev] (float64): what the agent and the greedy controllers decide on."""
+    return np.concatenate(
+        [np.asarray(state, dtype=float)[:6], np.asarray(cop_error_lp, float),
+         np.asarray(previous_action, float)]
+    )  # fmt: skip
 
 
 # ---- hyperparameters ------------------------------------------------------------------------
@@ -72,6 +117,12 @@ class DQNConfig:
     fall_reward: float = REWARD_FALL
     stable_reward: float = REWARD_STABLE
     psi: float = PSI  # Ψ = psi · I of the shaped reward
+    # Unit (m) of the CoP error in the reward's Gaussian term. The paper's metres leave the
+    # term above 0.97 at every error the robot shows; 0.01 (cm) makes it vary over 5-20 mm.
+    cop_unit: float = 1.0
+    # Which parts of X (OBSERVATION) the Q-network reads: "state" (S, the paper's input),
+    # "cop_lowpass" (ē), "previous_action" (a_prev).
+    inputs: tuple[str, ...] = ("state",)
 
     def __post_init__(self) -> None:
         checks = {
@@ -85,12 +136,18 @@ class DQNConfig:
             "epsilon_start": (self.epsilon_start, 0 <= self.epsilon_start <= 1, "in [0, 1]"),
             "epsilon_end": (self.epsilon_end, 0 <= self.epsilon_end <= 1, "in [0, 1]"),
             "psi": (self.psi, self.psi > 0, "> 0"),
+            "cop_unit": (self.cop_unit, self.cop_unit > 0, "> 0"),
         }
         for name, (value, ok, allowed) in checks.items():
             if not (ok and math.isfinite(float(value))):
                 raise HarnessError(f"{name} = {value!r} must be {allowed}")
         if not self.hidden or min(self.hidden) < 1:
             raise HarnessError(f"hidden = {self.hidden!r} needs at least one layer of >= 1 units")
+        unknown = [name for name in self.inputs if name not in INPUTS]
+        if not self.inputs or unknown or len(set(self.inputs)) != len(self.inputs):
+            raise HarnessError(
+                f"inputs = {self.inputs!r} must name each of {', '.join(INPUTS)} at most once"
+            )
 
     def epsilon(self, step: int) -> float:
         """ε of the ε-greedy choice at training step ``step`` (linear decay)."""
@@ -100,7 +157,8 @@ class DQNConfig:
 
 # ---- reward (paper, Section 4.1; harness/trials/reward.py) ------------------------------
 def in_stable_region(state: np.ndarray, cop_desired: tuple[float, float]) -> bool:
-    """Whether the CoP of S is inside the stable region S_s around the desired CoP."""
+    """Whether the CoP of S (or of X) is inside the stable region S_s around the desired
+    CoP."""
     return bool(stable_region(state[0] - cop_desired[0], state[1] - cop_desired[1]))
 
 
@@ -109,6 +167,7 @@ def reward(state: np.ndarray, cop_desired: tuple[float, float], config: DQNConfi
     r = rewards(
         state[0] - cop_desired[0], state[1] - cop_desired[1], state[3], state[5], False,
         psi=config.psi, stable=config.stable_reward, fall=config.fall_reward,
+        cop_unit=config.cop_unit,
     )  # fmt: skip
     return float(r)
 
@@ -149,27 +208,41 @@ def lambda_returns(
 
 # ---- the Q-network ----------------------------------------------------------------------------
 class QNetwork(nn.Module):
-    """Q(S, ·) for the 121 actions from the 6-D state S (CoP relative to the desired one)."""
+    """Q(X, ·) for the 121 actions from the observation X (the CoP relative to the desired
+    one); it reads the columns of X that ``inputs`` name (:func:`input_columns`)."""
 
     center: torch.Tensor  # buffers (``register_buffer``): the input's centre and scale
     scale: torch.Tensor
+    columns: torch.Tensor
 
-    def __init__(self, hidden: tuple[int, ...], cop_desired: tuple[float, float], q_scale: float):
+    def __init__(
+        self,
+        hidden: tuple[int, ...],
+        cop_desired: tuple[float, float],
+        q_scale: float,
+        inputs: tuple[str, ...] = ("state",),
+    ):
         super().__init__()
+        columns = input_columns(inputs)
         layers: list[nn.Module] = []
-        width = 6
+        width = len(columns)
         for h in hidden:
             layers += [nn.Linear(width, h), nn.ReLU()]
             width = h
         layers.append(nn.Linear(width, N_ACTIONS))
         self.body = nn.Sequential(*layers)
-        center = torch.tensor([*cop_desired, 0.0, 0.0, 0.0, 0.0], dtype=torch.float32)
-        self.register_buffer("center", center)
-        self.register_buffer("scale", torch.tensor(STATE_SCALE, dtype=torch.float32))
+        center = np.zeros(len(OBSERVATION))
+        center[:2] = cop_desired
+        # Buffers, not parameters: saved with the weights but not in the state dict's
+        # learnable part; the column choice is not saved (it follows from the config).
+        self.register_buffer("center", torch.tensor(center[columns], dtype=torch.float32))
+        self.register_buffer("scale", torch.tensor(OBSERVATION_SCALE[columns], dtype=torch.float32))
+        self.register_buffer("columns", torch.from_numpy(columns), persistent=False)
         self.q_scale = float(q_scale)
 
-    def forward(self, states: torch.Tensor) -> torch.Tensor:
-        return self.q_scale * self.body((states - self.center) / self.scale)
+    def forward(self, observations: torch.Tensor) -> torch.Tensor:
+        x = observations.index_select(-1, self.columns)
+        return self.q_scale * self.body((x - self.center) / self.scale)
 
 
 # ---- action sets: the HGP's reduced set of the nearest grid state, or everything -------------
@@ -178,14 +251,7 @@ class ActionSets:
 
     def __init__(self, table: ActionTable | None) -> None:
         self.table = table
-        if table is not None and tuple(table.state_names) != PAPER_STATE:
-            # The sets are looked up from S alone at every decision; the cop state's
-            # low-passed CoP error would need the controller's filter (issue of DQN(λ)).
-            raise HarnessError(
-                "DQN(λ) reads the paper's HGP state (q_ap, qd_ap, q_ar, qd_ar); this table "
-                f"uses {', '.join(table.state_names)}: train hgp-dqn with a paper-state table "
-                "(harness train hgp --preset paper-quick)"
-            )
+        self.space = "all" if table is None else state_space(table.state_names)
         if table is None:
             self.masks = torch.ones((1, N_ACTIONS), dtype=torch.bool)
             self.members = [np.arange(N_ACTIONS)]
@@ -197,9 +263,14 @@ class ActionSets:
             self.masks = masks
         self.member_tensors = [torch.from_numpy(m) for m in self.members]
 
-    def index(self, state: np.ndarray) -> int:
-        """Which set applies to S: the nearest grid state of [q_Ap, q̇_Ap, q_Ar, q̇_Ar]."""
-        return 0 if self.table is None else self.table.nearest_state(state[2:6])
+    def index(self, x: np.ndarray) -> int:
+        """Which set applies to X: the nearest grid state of the table's state, read from X
+        (``paper``: [q_Ap, q̇_Ap, q_Ar, q̇_Ar]; ``cop``: [ē_x, q_Ap, ē_y, q_Ar])."""
+        if self.table is None:
+            return 0
+        if self.space == "paper":
+            return self.table.nearest_state(x[2:6])
+        return self.table.nearest_state(np.array([x[6], x[2], x[7], x[4]]))
 
 
 def greedy_action(q: QNetwork, sets: ActionSets, state: np.ndarray, set_index: int) -> int:
@@ -226,8 +297,8 @@ class ReplayMemory:
 
     def __init__(self, capacity: int) -> None:
         self.capacity = capacity
-        self.state = np.zeros((capacity, 6), dtype=np.float32)
-        self.next_state = np.zeros((capacity, 6), dtype=np.float32)
+        self.state = np.zeros((capacity, len(OBSERVATION)), dtype=np.float32)
+        self.next_state = np.zeros((capacity, len(OBSERVATION)), dtype=np.float32)
         self.action = np.zeros(capacity, dtype=np.int64)
         self.reward = np.zeros(capacity, dtype=np.float64)
         self.next_set = np.zeros(capacity, dtype=np.int64)
@@ -284,7 +355,7 @@ class DQNLambda:
         self.cop_desired = (float(cop_desired[0]), float(cop_desired[1]))
         self.sets = ActionSets(table if config.use_hgp else None)
         torch.manual_seed(seed)
-        self.q = QNetwork(config.hidden, self.cop_desired, config.q_scale)
+        self.q = QNetwork(config.hidden, self.cop_desired, config.q_scale, config.inputs)
         self.optimizer = torch.optim.Adam(self.q.parameters(), lr=config.learning_rate)
         self.rng = np.random.default_rng(np.random.SeedSequence([seed, 0xD0]))
         self.memory = ReplayMemory(config.memory_size)
@@ -298,12 +369,15 @@ class DQNLambda:
 
     # -- acting --
     def greedy(self, state: np.ndarray, set_index: int | None = None) -> int:
-        """argmax over the state's action set of Q(S, a)."""
+        """argmax over the state's action set of Q(X, a) (X, or S alone: :func:`as_observation`)."""
+        state = as_observation(state)
         i = self.sets.index(state) if set_index is None else set_index
         return greedy_action(self.q, self.sets, state, i)
 
     def act(self, state: np.ndarray) -> int:
-        """ε-greedy within the action set of S (Algorithm 2, line 11), then one learning step."""
+        """ε-greedy within the action set of X (Algorithm 2, line 11), then one learning step.
+        ``state`` is X, or S alone (:func:`as_observation`)."""
+        state = as_observation(state)
         set_index = self.sets.index(state)
         if self._pending is not None:
             self._record(state, set_index, reward(state, self.cop_desired, self.config), False)
@@ -323,7 +397,7 @@ class DQNLambda:
         """Close the episode: a fall is terminal (r = −10); a time limit bootstraps."""
         if self._pending is not None:
             if fallen:
-                s = self._pending[0] if last_state is None else last_state
+                s = self._pending[0] if last_state is None else as_observation(last_state)
                 self._record(s, 0, self.config.fall_reward, True)
             self._pending = None
         self._flush()
@@ -448,35 +522,45 @@ def _set_rng_state(rng: np.random.Generator, data: Mapping[str, Any]) -> None:
     }
 
 
-# ---- the agent in the closed loop ---------------------------------------------------------------
-class LearningController(DiscreteActionController):
-    """A controller component whose every decision is a DQN(λ) training step."""
+# ---- the observation X in the closed loop ------------------------------------------------------
+class ObservationTracker:
+    """X as a controller builds it: ē advanced at every communication step (the ``cop``
+    state's low-pass, :class:`gp.state.StateReader`), a_prev noted at each decision."""
 
-    description = "DQN(λ) while it learns (used by `harness train dqn`)"
+    def __init__(self) -> None:
+        self.reader = StateReader(COP_STATE)
+        self.previous = np.zeros(2)
 
-    def __init__(self, agent: DQNLambda, name: str = "controller") -> None:
-        super().__init__(name)
-        self.agent = agent
-        self.last_state: np.ndarray | None = None
+    def reset(self) -> None:
+        self.reader.reset()
+        self.previous = np.zeros(2)
 
-    def on_start(self) -> None:
-        super().on_start()
-        self.last_state = None
+    def advance(
+        self, state: np.ndarray, cop_valid: bool, desired: tuple[float, float], step: float
+    ) -> None:
+        self.reader.advance(state, cop_valid, desired, step)
 
-    def choose(self, t: float, state: np.ndarray) -> int:
-        self.last_state = state
-        return self.agent.act(state)
+    def observe(self, state: np.ndarray) -> np.ndarray:
+        return observation(state, self.reader.e_bar, self.previous)
+
+    def taken(self, action: int) -> None:
+        self.previous = ACTIONS[action].copy()
 
 
 __all__ = [
+    "INPUTS",
     "N_ACTIONS",
+    "OBSERVATION",
     "ActionSets",
     "DQNConfig",
     "DQNLambda",
-    "LearningController",
+    "ObservationTracker",
     "QNetwork",
     "ReplayMemory",
+    "as_observation",
     "in_stable_region",
+    "input_columns",
     "lambda_returns",
+    "observation",
     "reward",
 ]

@@ -38,7 +38,7 @@ import pandas as pd
 import torch
 
 from controller.discrete import DECISION_INTERVAL
-from controller.dqn_lambda import DQNConfig, DQNLambda
+from controller.dqn_lambda import DQNConfig, DQNLambda, observation
 from harness.common.errors import HarnessError, ParameterError
 from harness.common.io import file_sha256, write_csv_atomic, write_json_atomic
 
@@ -74,18 +74,37 @@ class DQNPreset:
     mx: float = 20.0
     my: float = 20.0
     checkpoint_every: int = 10
+    # The magnitudes grow linearly from curriculum_start times (mx, my) at the first episode
+    # to their full value after curriculum_episodes (PlatformBalanceEnv); 0: full at once.
+    curriculum_episodes: int = 0
+    curriculum_start: float = 1.0
     dqn: DQNConfig = field(default_factory=DQNConfig)
 
 
 PRESETS: dict[str, DQNPreset] = {
-    # Up to 1500 episodes of at most one platform period (30 s) and 150 000 decisions in all
-    # (early episodes end at a fall within seconds).
+    # One decision per 0.5 s, the shipped HGP table's (hgp-dqn chooses within its sets), up
+    # to 1500 episodes of at most one platform period (30 s) and 20 000 decisions in all; the
+    # magnitudes grow from a quarter to the full 20° over the first 60 episodes. The learner
+    # sees ē and its previous action besides S, its reward measures the CoP error in cm, and
+    # it explores at ε 0.3 → 0.05 inside the sets (docs/decisions.md, "DQN(λ) that balances").
     "quick": DQNPreset(
         name="quick",
         episodes=1500,
         episode_length_s=30.0,
-        max_steps=150_000,
+        max_steps=20_000,
+        decision_interval=0.5,
         checkpoint_every=50,
+        curriculum_episodes=60,
+        curriculum_start=0.25,
+        dqn=DQNConfig(
+            gamma=0.95,
+            cop_unit=0.01,
+            inputs=("state", "cop_lowpass", "previous_action"),
+            epsilon_start=0.3,
+            epsilon_end=0.05,
+            epsilon_decay_steps=20_000,
+            refresh_every=1_000,
+        ),
     ),
     # The paper's Fig. 4: 322 episodes of up to 20 000 steps.
     "paper": DQNPreset(
@@ -115,8 +134,10 @@ def make_preset(
     episodes: int | None = None,
     max_steps: int | None = None,
     decision_interval: float | None = None,
+    inputs: tuple[str, ...] | None = None,
 ) -> DQNPreset:
-    """A named preset with overrides (checked): λ, HGP or not, episodes, decision budget."""
+    """A named preset with overrides (checked): λ, HGP or not, episodes, decision budget,
+    decision interval, the network's inputs."""
     preset = name if isinstance(name, DQNPreset) else get_preset(name)
     if decision_interval is not None:
         if not (math.isfinite(decision_interval) and decision_interval > 0.0):
@@ -127,6 +148,8 @@ def make_preset(
             )
         preset = replace(preset, decision_interval=float(decision_interval))
     dqn = replace(preset.dqn, use_hgp=use_hgp, lam=preset.dqn.lam if lam is None else lam)
+    if inputs is not None:
+        dqn = replace(dqn, inputs=tuple(inputs))
     for name, value in (("episodes", episodes), ("max_steps", max_steps)):
         if value is not None and value < 1:
             raise ParameterError("{" + name + "} {value!r} must be >= 1", name, value=value)
@@ -142,9 +165,9 @@ class DQNTraining:
     """One DQN(λ) training run (``harness train dqn``): what :func:`train` takes.
 
     ``preset`` is a name of :data:`PRESETS` or a :class:`DQNPreset`; ``lam``,
-    ``use_hgp``, ``episodes``, ``max_steps`` and ``decision_interval`` override it where not
-    None. ``table`` is the HGP table (default: as the ``hgp`` controller finds it); ``resume``
-    continues the run in ``out`` from its checkpoint.
+    ``use_hgp``, ``episodes``, ``max_steps``, ``decision_interval`` and ``inputs`` override it
+    where not None. ``table`` is the HGP table (default: as the ``hgp`` controller finds
+    it); ``resume`` continues the run in ``out`` from its checkpoint.
     """
 
     preset: str | DQNPreset = "quick"
@@ -157,6 +180,7 @@ class DQNTraining:
     decision_interval: float | None = None
     table: Path | str | None = None
     resume: bool = False
+    inputs: tuple[str, ...] | None = None
 
     def resolved(self) -> DQNPreset:
         """The preset with the overrides put in (checked)."""
@@ -168,6 +192,7 @@ class DQNTraining:
             episodes=self.episodes,
             max_steps=self.max_steps,
             decision_interval=self.decision_interval,
+            inputs=self.inputs,
         )
 
 
@@ -207,17 +232,20 @@ def _torch_save_atomic(payload: dict[str, Any], path: Path) -> Path:
 
 
 # ---- one episode ---------------------------------------------------------------------------------
-def run_episode(env: Any, agent: DQNLambda, seed: int) -> dict[str, Any]:
+def run_episode(
+    env: Any, agent: DQNLambda, seed: int, options: dict[str, Any] | None = None
+) -> dict[str, Any]:
     """One training episode on the environment (:class:`harness.trials.envs.PlatformBalanceEnv`,
     the trial loop paused at each decision); returns its curve row (without wall time)."""
     steps_before = agent.steps
     rewards_before = agent.reward_total
-    _, info = env.reset(seed=seed)
-    state = info["state"]  # S as the controller reads it (float64), not the float32 copy
+    _, info = env.reset(seed=seed, options=options)
+    # X = [S, ē, a_prev] from S as the controller reads it (float64, not the float32 copy)
+    state = observation(info["state"], info["cop_error_lp"], info["previous_action"])
     while True:
         last_state = state
         _, _, fallen, truncated, info = env.step(agent.act(state))
-        state = info["state"]
+        state = observation(info["state"], info["cop_error_lp"], info["previous_action"])
         if fallen or truncated:
             break
     # A fall is terminal; its transition starts at the last decision's state.
@@ -248,9 +276,9 @@ def load_table_for(preset: DQNPreset, table: Path | None) -> tuple[Any | None, s
     """The reduced action table (hgp-dqn) and its SHA-256; none for DQN(λ) alone."""
     if not preset.dqn.use_hgp:
         return None, None
-    from controller.hgp import DQN_TABLE, load_table, table_path
+    from controller.hgp import load_table, table_path
 
-    path = table_path(table, default=DQN_TABLE)
+    path = table_path(table)
     return load_table(path), file_sha256(path)
 
 
@@ -334,7 +362,9 @@ def _train(
     env = PlatformBalanceEnv(
         fx=preset.fx, fy=preset.fy, mx=preset.mx, my=preset.my,
         duration=preset.episode_length_s, decision_interval=preset.decision_interval,
+        curriculum_episodes=preset.curriculum_episodes, curriculum_start=preset.curriculum_start,
     )  # fmt: skip
+    env.episodes = start_episode  # the curriculum's clock, where a resumed run left it
     wall = time.perf_counter()
     try:
         for episode in range(start_episode, preset.episodes):
@@ -394,6 +424,10 @@ def _command(preset: DQNPreset, seed: int) -> str:
         words.append(f"--episodes {preset.episodes}")
     if named is None or preset.max_steps != named.max_steps:
         words.append(f"--max-steps {preset.max_steps}")
+    if named is None or preset.decision_interval != named.decision_interval:
+        words.append(f"--decision-interval {preset.decision_interval:g}")
+    if named is None or preset.dqn.inputs != named.dqn.inputs:
+        words.append(f"--inputs {','.join(preset.dqn.inputs)}")
     return " ".join(words)
 
 

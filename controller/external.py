@@ -9,10 +9,13 @@ applies it through the same ramp, offset and IK as every discrete-action control
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
 
 from controller.discrete import DiscreteActionController
 from controller.ik import ACTIONS, NO_CHANGE
+from gp.state import COP_STATE, StateReader
 
 
 class ExternalActionController(DiscreteActionController):
@@ -23,6 +26,23 @@ class ExternalActionController(DiscreteActionController):
     def __init__(self, name: str = "controller") -> None:
         super().__init__(name)
         self._next = ACTIONS[NO_CHANGE]
+        # ē of the cop HGP state, kept every step for agents that need it (DQN(λ) on a
+        # cop-state table): the agent sees the loop only at decisions.
+        self.reader = StateReader(COP_STATE)
+
+    def on_start(self) -> None:
+        super().on_start()
+        self.reader.reset()
+        self._desired = self.cop_desired
+
+    def cop_error_lp(self, state: np.ndarray, cop_valid: bool) -> np.ndarray:
+        """ē (m, fore-aft and lateral) as this step will make it from S: what a controller
+        that advances its low-pass and then decides (``hgp``) sees at this decision."""
+        return self.reader.advanced(state, cop_valid, self.cop_desired, self.step).copy()
+
+    def control(self, t: float, state: np.ndarray) -> Mapping[str, float]:
+        self.reader.advance(state, self.cop_valid, self._desired, self.step)
+        return super().control(t, state)
 
     def set_next(self, change: np.ndarray) -> None:
         """The change [Δq_Ap, Δq_Ar] (rad) of the next decision."""

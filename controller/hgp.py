@@ -35,9 +35,6 @@ if TYPE_CHECKING:
 
 TABLE_ENV = "NAO_HARNESS_HGP_TABLE"
 DEFAULT_TABLE = Path(__file__).resolve().parent / "pretrained" / "hgp_table.npz"
-# The reduced sets hgp-dqn was trained with: a paper-state table (gp.state), kept apart from
-# the hgp controller's table since that one moved to the cop state and 0.5 s decisions.
-DQN_TABLE = DEFAULT_TABLE.with_name("hgp_dqn_table.npz")
 # s, the shipped table's decision interval (docs/decisions.md, "The CoP error as HGP state,
 # and half-second decisions for the HGP")
 HGP_DECISION_INTERVAL = 0.5
@@ -75,7 +72,8 @@ def load_table(path: Path) -> ActionTable:
     return _cache[key]
 
 
-def _with_interval(ports: tuple[PortInfo, ...], interval: float) -> tuple[PortInfo, ...]:
+def with_interval(ports: tuple[PortInfo, ...], interval: float) -> tuple[PortInfo, ...]:
+    """``ports`` with the default of ``decision_interval`` set to ``interval`` (s)."""
     return tuple(replace(p, start=interval) if p.name == "decision_interval" else p for p in ports)
 
 
@@ -85,7 +83,7 @@ class HGPController(DiscreteActionController):
     description: ClassVar[str] = (
         "HGP only: least expected cost (Eq. 9) in the reduced action set of the nearest state"
     )
-    ports: ClassVar = _with_interval(DiscreteActionController.ports, HGP_DECISION_INTERVAL)
+    ports: ClassVar = with_interval(DiscreteActionController.ports, HGP_DECISION_INTERVAL)
 
     def __init__(self, name: str = "controller", table: str | Path | None = None) -> None:
         from gp.state import StateReader

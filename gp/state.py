@@ -77,9 +77,17 @@ class StateReader:
     def advance(
         self, state: np.ndarray, cop_valid: bool, desired: tuple[float, float], step: float
     ) -> None:
+        self.e_bar = self.advanced(state, cop_valid, desired, step)
+
+    def advanced(
+        self, state: np.ndarray, cop_valid: bool, desired: tuple[float, float], step: float
+    ) -> np.ndarray:
+        """ē after one more step with ``state``, without keeping it (what :meth:`advance`
+        would store)."""
         if self.space == "cop" and cop_valid:
             error = np.array([state[0] - desired[0], state[1] - desired[1]])
-            self.e_bar = lowpass_error(self.e_bar, error, step, self.time_constant)
+            return lowpass_error(self.e_bar, error, step, self.time_constant)
+        return self.e_bar
 
     def vector(self, state: np.ndarray) -> np.ndarray:
         if self.space == "paper":

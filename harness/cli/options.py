@@ -30,8 +30,8 @@ def decision_interval_option() -> Callable[[F], F]:
         "--decision-interval",
         default=None,
         help="Seconds between two decisions of a discrete-action controller "
-        "(random, hgp, hgp-dqn, dqn, ankle-pd-discrete; default 0.1, for hgp its table's: "
-        "0.5 for the shipped one).",
+        "(random, hgp, hgp-dqn, dqn, ankle-pd-discrete; default 0.1, for hgp its table's "
+        "and for hgp-dqn and dqn their weights': 0.5 for the shipped ones).",
     )
 
 

@@ -47,7 +47,13 @@ DQN_OPTIONS = {"use_hgp": "--no-hgp"}
     "--decision-interval",
     default=None,
     type=float,
-    help="Seconds between two of the learner's decisions [default: 0.1].",
+    help="Seconds between two of the learner's decisions [default: the preset's, 0.5 for quick].",
+)
+@click.option(
+    "--inputs",
+    default=None,
+    help="What the Q-network reads, comma-separated from state (S), cop_lowpass (ē) and "
+    "previous_action [default: the preset's; quick: all three].",
 )
 def dqn(
     lam: float | None,
@@ -60,6 +66,7 @@ def dqn(
     episodes: int | None,
     max_steps: int | None,
     decision_interval: float | None,
+    inputs: str | None,
 ) -> None:
     """Train DQN(λ) on the co-simulated robot (with the HGP's reduced action sets unless
     --no-hgp); the `hgp-dqn` and `dqn` controllers load the weights it writes."""
@@ -73,6 +80,7 @@ def dqn(
     run = DQNTraining(
         preset=preset, seed=seed, out=out, lam=lam, use_hgp=not no_hgp, episodes=episodes,
         max_steps=max_steps, decision_interval=decision_interval, table=table, resume=resume,
+        inputs=None if inputs is None else tuple(v.strip() for v in inputs.split(",")),
     )  # fmt: skip
     with option_names(**DQN_OPTIONS):
         settings = run.resolved()

@@ -17,7 +17,10 @@ IK as every discrete-action controller. There is no second simulator path.
 * **reward**: :func:`harness.trials.reward.rewards` of the state arrived in; −10 at a fall;
 * ``terminated`` at a fall, ``truncated`` at the trial's (or episode's) end; the last
   step's ``info["episode_stats"]`` holds the episode's row of a learning curve (return,
-  decisions, end time, stood, mean true and filtered CoP error over its 10 ms steps).
+  decisions, end time, stood, mean true and filtered CoP error over its 10 ms steps);
+* ``info`` of every reset and step also holds ``state`` (S, float64), ``cop_error_lp`` (ē,
+  the CoP error low-passed as the ``cop`` HGP state does, :mod:`gp.state`) and
+  ``previous_action`` (the change applied at the previous decision, rad).
 
 ``reset(seed=s)`` runs the trial of ``harness evaluate --seed s`` (the sensors' noise and
 the controller's seed are ``s``); a reset without a seed draws the trial's seed from the
@@ -170,6 +173,7 @@ class PlatformBalanceEnv(gym.Env[np.ndarray, Action]):
         self._next_decision = 0
         self._stage = 0
         self._cop_desired = (0.0, 0.0)
+        self._previous = np.zeros(2)
         self._done = True
         self.last_result: RunResult | None = None
 
@@ -247,13 +251,17 @@ class PlatformBalanceEnv(gym.Env[np.ndarray, Action]):
             self._finish(ended)
             raise HarnessError(f"the trial ended before its first decision: {ended.reason}")
         state = self._state()
-        info = {"time_s": 0.0, "trial_seed": self.trial_seed, "phase_rad": phases, "state": state}
+        self._previous = np.zeros(2)
+        info = {"time_s": 0.0, "trial_seed": self.trial_seed, "phase_rad": phases, "state": state,
+                **self._extra(state)}  # fmt: skip
         return self._observation(state), info
 
     def step(self, action: Action) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._done or self.master is None:
             raise HarnessError("step() after the episode's end: call reset() first")
-        self.controller.set_next(self._change(action))
+        change = self._change(action)
+        self.controller.set_next(change)
+        self._previous = np.asarray(change, dtype=float).copy()
         self._next_decision += self.decision_steps
         ended = self.master.advance(self._next_decision, self._stage)
         state = self._state()
@@ -273,7 +281,7 @@ class PlatformBalanceEnv(gym.Env[np.ndarray, Action]):
         self._return += reward
         self._decisions += 1
         time_s = self.master.start + self.master.position[0] * self.master.step
-        info: dict[str, Any] = {"time_s": time_s, "state": state}
+        info: dict[str, Any] = {"time_s": time_s, "state": state, **self._extra(state)}
         if ended is not None:
             time_s = info["time_s"] = float(ended.time)
             info["episode_stats"] = self._episode_stats(time_s, fallen)
@@ -302,6 +310,15 @@ class PlatformBalanceEnv(gym.Env[np.ndarray, Action]):
 
         sensors = self.trial.sensors
         return np.array([sensors.get_value(p) for p in STATE_PORTS], dtype=float)
+
+    def _extra(self, state: np.ndarray) -> dict[str, np.ndarray]:
+        """What a learner may add to S: ē as the controller computes it at this decision
+        (the ``cop`` HGP state's low-pass) and the change applied at the previous one."""
+        valid = bool(self.trial.sensors.get_value("cop_valid"))
+        return {
+            "cop_error_lp": self.controller.cop_error_lp(state, valid),
+            "previous_action": self._previous.copy(),
+        }
 
     def _observation(self, state: np.ndarray) -> np.ndarray:
         if self.observation_kind == "scaled":

@@ -5,6 +5,10 @@
   (x) and ± 0.010 m lateral (y) (the paper's X ± 0.01, Y ± 0.005 in its frame, whose X is y here);
 * otherwise exp(−½ (S − S_d)ᵀ Ψ⁻¹ (S − S_d)) with Ψ = 0.5·I.
 
+The CoP error enters that term in units of ``cop_unit`` metres (the paper's: 1, metres).
+In metres the term stays above 0.97 at every error a standing robot shows, so DQN(λ)'s
+quick preset measures it in centimetres (``DQNConfig.cop_unit``, docs/decisions.md).
+
 S_d holds the desired CoP and zero ankle rates. The ankle angles are not part of it: the
 paper leaves them out of the desired state because they have to follow the platform's tilt
 ("joint angles were not considered as part of the desired state"), and asks only that the
@@ -35,9 +39,11 @@ def rewards(
     psi: float = PSI,
     stable: float = REWARD_STABLE,
     fall: float = REWARD_FALL,
+    cop_unit: float = 1.0,
 ) -> np.ndarray:
     """The reward of arriving in each state (arrays of equal length, or scalars)."""
-    d2 = dx * dx + dy * dy + qd_ap * qd_ap + qd_ar * qd_ar
+    ux, uy = dx / cop_unit, dy / cop_unit
+    d2 = ux * ux + uy * uy + qd_ap * qd_ap + qd_ar * qd_ar
     r = np.exp(-0.5 * d2 / psi)
     r = np.where(in_stable_region(dx, dy), stable, r)
     return np.where(fallen, fall, r)

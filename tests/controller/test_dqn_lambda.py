@@ -9,12 +9,14 @@ import torch
 
 from controller.dqn_lambda import (
     N_ACTIONS,
+    OBSERVATION,
     ActionSets,
     DQNConfig,
     DQNLambda,
     ReplayMemory,
     lambda_returns,
     masked_max,
+    observation,
     reward,
 )
 from controller.ik import ACTIONS
@@ -186,7 +188,7 @@ def test_greedy_is_argmax_within_the_reduced_set():
         s = rng.normal(size=6)
         i = agent.sets.index(s)
         with torch.no_grad():
-            q = agent.q(torch.tensor(s, dtype=torch.float32)[None])[0]
+            q = agent.q(torch.tensor(observation(s), dtype=torch.float32)[None])[0]
         members = agent.sets.members[i]
         assert agent.greedy(s) == members[int(torch.argmax(q[members]))]
     free = _agent(use_hgp=False)
@@ -204,10 +206,10 @@ def test_learning_reduces_the_regression_error_on_fixed_returns():
     rng = np.random.default_rng(9)
     n = 400
     block = {
-        "state": rng.normal(size=(n, 6)).astype(np.float32),
+        "state": rng.normal(size=(n, len(OBSERVATION))).astype(np.float32),
         "action": rng.integers(N_ACTIONS, size=n),
         "reward": np.zeros(n),
-        "next_state": np.zeros((n, 6), np.float32),
+        "next_state": np.zeros((n, len(OBSERVATION)), np.float32),
         "next_set": np.zeros(n, np.int64),
         "terminal": np.ones(n, bool),
         "block_end": np.ones(n, bool),
@@ -266,10 +268,10 @@ def test_replay_memory_keeps_blocks_in_order_across_the_seam():
     for start in (0, 4, 8):
         n = 4
         block = {
-            "state": np.full((n, 6), start, np.float32),
+            "state": np.full((n, len(OBSERVATION)), start, np.float32),
             "action": np.arange(start, start + n),
             "reward": np.zeros(n),
-            "next_state": np.zeros((n, 6), np.float32),
+            "next_state": np.zeros((n, len(OBSERVATION)), np.float32),
             "next_set": np.zeros(n, np.int64),
             "terminal": np.zeros(n, bool),
             "block_end": np.arange(n) == n - 1,

@@ -14,19 +14,21 @@ import torch
 from cli_helpers import assert_one_line_error, run_harness
 
 from controller.dqn import PRETRAINED, DQNController, HGPDQNController
+from controller.dqn_lambda import observation
 from controller.dqn_train import CURVE_COLUMNS, make_preset, train_dqn
 from harness.common.errors import HarnessError
 from harness.common.io import file_sha256
 
-# Short episodes keep this near half a minute on 2 cores; learning starts at once (a 2 s
-# episode is at most 20 decisions, so the minibatch and the refresh are small too).
+# Short episodes keep this near half a minute on 2 cores; learning starts at once (a 4 s
+# episode is at most 8 decisions of the quick preset's 0.5 s, so the minibatch and the
+# refresh are small too).
 EPISODES = 4
 
 
 def _preset(use_hgp: bool = True, episodes: int = EPISODES):
     p = make_preset("quick", lam=0.6, use_hgp=use_hgp, episodes=episodes)
     dqn = replace(p.dqn, learning_starts=16, batch_size=16, refresh_every=20)
-    return replace(p, episode_length_s=2.0, checkpoint_every=2, dqn=dqn)
+    return replace(p, episode_length_s=4.0, checkpoint_every=2, dqn=dqn)
 
 
 @pytest.fixture(scope="module")
@@ -44,14 +46,14 @@ def test_training_writes_curve_checkpoint_weights_and_manifest(straight):
     curve = pd.read_csv(out / "curve.csv")
     assert tuple(curve.columns) == CURVE_COLUMNS
     assert curve["episode"].tolist() == list(range(EPISODES))
-    assert (curve["steps"] > 0).all() and (curve["end_time_s"] <= 2.0 + 1e-9).all()
+    assert (curve["steps"] > 0).all() and (curve["end_time_s"] <= 4.0 + 1e-9).all()
     assert curve["loss"].notna().iloc[-1]  # it learned
     png = (out / "curve.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 5000
     m = json.loads((out / "manifest.json").read_text())
     assert m["steps"] == int(curve["steps"].sum())
     assert m["files"]["weights.pt"] == file_sha256(out / "weights.pt")
-    assert m["table_sha256"] == file_sha256(PRETRAINED / "hgp_dqn_table.npz")
+    assert m["table_sha256"] == file_sha256(PRETRAINED / "hgp_table.npz")
     payload = torch.load(out / "weights.pt", weights_only=True)
     assert json.loads(payload["config"])["lam"] == 0.6
 
@@ -84,12 +86,15 @@ def test_same_seed_same_rows_and_another_seed_other_rows(straight, tmp_path: Pat
 def test_trained_weights_drive_the_hgp_dqn_controller_greedily(straight):
     c = HGPDQNController(weights=straight.weights_path)
     rng = np.random.default_rng(0)
+    seen = set()
     for _ in range(25):
-        s = rng.normal(size=6)
+        s = observation(rng.normal(size=6) * 0.1, rng.normal(size=2) * 0.02, rng.normal(size=2))
         members = c.sets.members[c.sets.index(s)]
+        seen.add(c.sets.index(s))
         with torch.no_grad():
             q = c.q(torch.tensor(s, dtype=torch.float32)[None])[0].numpy()
         assert c.decide(s) == members[int(np.argmax(q[members]))]
+    assert len(seen) > 5  # the sets of many grid states
 
 
 def test_the_kind_of_weights_must_match_the_controller(straight):
@@ -100,7 +105,7 @@ def test_the_kind_of_weights_must_match_the_controller(straight):
 def test_a_table_other_than_the_trained_one_is_refused(straight, tmp_path: Path):
     from gp.table import ActionTable
 
-    t = ActionTable.load(PRETRAINED / "hgp_dqn_table.npz")
+    t = ActionTable.load(PRETRAINED / "hgp_table.npz")
     t.provenance = {"changed": True}
     t.save(tmp_path / "other.npz")
     with pytest.raises(HarnessError, match="not the one the weights"):
@@ -108,7 +113,7 @@ def test_a_table_other_than_the_trained_one_is_refused(straight, tmp_path: Path)
 
 
 def test_pretrained_artifacts_load_by_default_and_are_small():
-    for name in ("hgp_dqn.pt", "dqn.pt", "hgp_table.npz", "hgp_dqn_table.npz"):
+    for name in ("hgp_dqn.pt", "dqn.pt", "hgp_table.npz"):
         path = PRETRAINED / name
         assert path.is_file(), path
         assert path.stat().st_size < 1_000_000, (name, path.stat().st_size)

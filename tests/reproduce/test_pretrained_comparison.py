@@ -43,27 +43,32 @@ def test_ankle_pd_stands_in_every_seed(table: pd.DataFrame):
     assert table.loc["ankle-pd", "n_trials"] == 20
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="not reached: hgp-dqn 1.12 s, hgp 30.0 s (every seed, since its cop-state table at "
-    "0.5 s decisions), dqn 1.77 s; hgp-dqn still uses the paper-state table at 0.1 s and has "
-    "not been retrained on the new one (the hybrid's open issue)",
-)
-def test_the_hybrid_stands_longer_than_either_half(table: pd.DataFrame):
-    """Fine-tuning helps over the HGP's table and over DQN(λ) with the same budget: the mean
-    standing time."""
-    t = table["standing_time_mean_s"]
-    assert t["hgp-dqn"] > t["hgp"] > t["dqn"], t.to_dict()
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason="not reached with the shipped weights: hgp-dqn falls in every seed after 1.12 s on "
-    "average; its standing-phase true CoP error, 0.052 m, is not below hgp's 0.026 m, and "
-    "ankle-pd's is 0.022 m (README, 'What the learned controllers reach')",
-)
-def test_the_hybrid_stands_everywhere_with_the_least_cop_error(table: pd.DataFrame):
-    """The paper's ordering: hgp-dqn stands in every seed and has the lowest mean CoP error."""
+def test_the_hybrid_stands_in_every_seed_and_as_long_as_either_half(table: pd.DataFrame):
+    """The retrained hybrid (the cop-state table's sets at 0.5 s decisions) stands in 20 of
+    20 seeds. Standing time cannot exceed the 30 s trial, so against hgp, which also stands
+    the whole trial, the ordering is >=; DQN(λ) alone with the same budget falls in some
+    seeds. Whether fine-tuning beats the table is the CoP error's test below."""
     assert table.loc["hgp-dqn", "success_rate"] == 1.0
-    err = table["cop_err_true_mean_m"]
-    assert err["hgp-dqn"] < min(err["hgp"], err["dqn"], err["ankle-pd"]), err.to_dict()
+    assert table.loc["hgp-dqn", "n_trials"] == 20
+    t = table["standing_time_mean_s"]
+    assert t["hgp-dqn"] >= t["hgp"] > t["dqn"], t.to_dict()
+
+
+def test_the_hybrid_has_less_cop_error_than_dqn_alone(table: pd.DataFrame):
+    """Time-matched (a fall counts at the error at the fall): the HGP's sets help DQN(λ)."""
+    err = table["cop_err_true_timematched_mean_m"]
+    assert err["hgp-dqn"] < err["dqn"], err.to_dict()
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="not reached with the shipped weights: hgp-dqn's time-matched true CoP error at 20° "
+    "is 0.0257 m, not below hgp's 0.0255 m, and ankle-pd's is 0.0217 m (README, 'What the "
+    "learned controllers reach')",
+)
+def test_the_hybrid_has_the_least_cop_error(table: pd.DataFrame):
+    """The paper's ordering: the fine-tuned hybrid has a lower CoP error than the HGP's table
+    alone and than DQN(λ) alone, and no more than the classical ankle-pd."""
+    err = table["cop_err_true_timematched_mean_m"]
+    assert err["hgp-dqn"] < min(err["hgp"], err["dqn"]), err.to_dict()
+    assert err["hgp-dqn"] <= err["ankle-pd"], err.to_dict()
