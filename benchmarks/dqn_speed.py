@@ -38,7 +38,8 @@ import numpy as np
 import pandas as pd
 import torch
 
-from controller.dqn_lambda import OBSERVATION, DQNConfig, DQNLambda, observation
+from controller.dqn_lambda import DQNConfig, DQNLambda
+from controller.dqn_observation import OBSERVATION, observation
 from harness.common.io import write_csv_atomic
 
 DEFAULT_OUT = Path("results/benchmarks/dqn_speed.csv")

@@ -31,13 +31,8 @@ import numpy as np
 import torch
 
 from controller.discrete import DECISION_INTERVAL, DiscreteActionController
-from controller.dqn_lambda import (
-    ActionSets,
-    DQNConfig,
-    ObservationTracker,
-    QNetwork,
-    greedy_action,
-)
+from controller.dqn_lambda import ActionSets, DQNConfig, QNetwork, greedy_action
+from controller.dqn_observation import ObservationTracker
 from controller.dqn_train import WEIGHTS_FORMAT, WEIGHTS_VERSION
 from controller.hgp import HGP_DECISION_INTERVAL, with_interval
 from harness.common.errors import HarnessError

@@ -38,7 +38,8 @@ import pandas as pd
 import torch
 
 from controller.discrete import DECISION_INTERVAL
-from controller.dqn_lambda import DQNConfig, DQNLambda, observation
+from controller.dqn_lambda import DQNConfig, DQNLambda
+from controller.dqn_observation import observation
 from harness.common.errors import HarnessError, ParameterError
 from harness.common.io import file_sha256, write_csv_atomic, write_json_atomic
 

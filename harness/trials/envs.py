@@ -376,7 +376,7 @@ def _worker_env(creator: int, cpu: int | None, settings: Settings) -> PlatformBa
 
 def scale_state(state: np.ndarray, cop_desired: tuple[float, float]) -> np.ndarray:
     """S centred on the desired CoP and divided by DQN(λ)'s fixed input scale (float32)."""
-    from controller.dqn_lambda import STATE_SCALE
+    from controller.dqn_observation import STATE_SCALE
 
     center = np.array([cop_desired[0], cop_desired[1], 0.0, 0.0, 0.0, 0.0])
     return ((np.asarray(state, dtype=float) - center) / STATE_SCALE).astype(np.float32)

@@ -9,16 +9,15 @@ import torch
 
 from controller.dqn_lambda import (
     N_ACTIONS,
-    OBSERVATION,
     ActionSets,
     DQNConfig,
     DQNLambda,
     ReplayMemory,
     lambda_returns,
     masked_max,
-    observation,
     reward,
 )
+from controller.dqn_observation import OBSERVATION, observation
 from controller.ik import ACTIONS
 from gp.table import ActionTable, ReductionRule, reduce_actions
 from harness.common.errors import HarnessError

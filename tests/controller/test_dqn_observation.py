@@ -9,17 +9,8 @@ import pytest
 import torch
 
 from controller.discrete import DiscreteActionController
-from controller.dqn_lambda import (
-    N_ACTIONS,
-    OBSERVATION,
-    ActionSets,
-    DQNConfig,
-    ObservationTracker,
-    QNetwork,
-    as_observation,
-    observation,
-    reward,
-)
+from controller.dqn_lambda import N_ACTIONS, ActionSets, DQNConfig, QNetwork, reward
+from controller.dqn_observation import OBSERVATION, ObservationTracker, as_observation, observation
 from controller.ik import ACTIONS
 from gp.state import COP_STATE
 from gp.table import ActionTable, ReductionRule, reduce_actions

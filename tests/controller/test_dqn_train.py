@@ -14,7 +14,7 @@ import torch
 from cli_helpers import assert_one_line_error, run_harness
 
 from controller.dqn import PRETRAINED, DQNController, HGPDQNController
-from controller.dqn_lambda import observation
+from controller.dqn_observation import observation
 from controller.dqn_train import CURVE_COLUMNS, make_preset, train_dqn
 from harness.common.errors import HarnessError
 from harness.common.io import file_sha256
@@ -95,6 +95,14 @@ def test_trained_weights_drive_the_hgp_dqn_controller_greedily(straight):
             q = c.q(torch.tensor(s, dtype=torch.float32)[None])[0].numpy()
         assert c.decide(s) == members[int(np.argmax(q[members]))]
     assert len(seen) > 5  # the sets of many grid states
+
+
+def test_the_weights_decision_interval_is_the_default_and_another_is_refused(straight):
+    c = HGPDQNController(weights=straight.weights_path)
+    assert c.trained_interval == 0.5 and c.decision_interval == 0.5
+    c.set_value("decision_interval", 0.1)
+    with pytest.raises(ValueError, match=r"trained with decisions every 0.5 s; set decision_int"):
+        c.on_start()
 
 
 def test_the_kind_of_weights_must_match_the_controller(straight):

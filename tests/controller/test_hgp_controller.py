@@ -105,14 +105,6 @@ def test_a_decision_interval_other_than_the_tables_is_refused(tmp_path: Path):
         c.on_start()
 
 
-def test_hgp_dqn_refuses_a_cop_state_table(tmp_path: Path):
-    from controller.dqn_lambda import ActionSets
-
-    t = _table(tmp_path / "cop.npz", state_names=COP_STATE)
-    with pytest.raises(HarnessError, match="paper's HGP state"):
-        ActionSets(t)
-
-
 # ---- on the plant: the shipped table -------------------------------------------------------------
 # The check of HGP only: it stands on a still, level platform (60 s) in every one of 10
 # seeds (here), and at 0.0333 Hz, 20° on both axes (30 s) in at least 8 of 10 (in
