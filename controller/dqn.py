@@ -2,19 +2,22 @@
 
 At each decision (every ``decision_interval``, :mod:`controller.discrete`) the controller
 evaluates Q(X, ·) on what the agent saw in training, X = [S, ē, a_prev]
-(:data:`controller.dqn_lambda.OBSERVATION`: the filtered 6-D state S, the low-passed CoP
+(:data:`controller.dqn_observation.OBSERVATION`: the filtered 6-D state S, the low-passed CoP
 error kept every step, the previous action), and takes the action of largest value among
 the allowed ones: for ``hgp-dqn`` the HGP's reduced set of the nearest grid state
 (:mod:`gp.table`), for ``dqn`` all 121 actions. Nothing is learned while it runs; ``harness
-train dqn`` makes the weights. Its ``decision_interval`` defaults to the shipped weights'
-(0.5 s) and must be the one its weights were trained at.
+train dqn`` makes the weights. Its ``decision_interval`` and ``ik`` (IK family) default to
+the shipped weights' (0.5 s, 1: the level pelvis) and must be the ones its weights were
+trained with.
 
 Which weights: the ``weights`` argument, else the file named by the environment variable
 (``NAO_HARNESS_HGP_DQN_WEIGHTS`` / ``NAO_HARNESS_DQN_WEIGHTS``), else the pretrained file in
 ``controller/pretrained/`` (see ``controller/pretrained/README.md`` for how it was made).
 ``hgp-dqn`` finds its table as the ``hgp`` controller does (argument, then
-``NAO_HARNESS_HGP_TABLE``, then the shipped ``pretrained/hgp_table.npz``) and refuses a table
-other than the one it was trained with (the weights record its SHA-256).
+``NAO_HARNESS_HGP_TABLE``), else the shipped table of its weights' IK family
+(``pretrained/hgp_table_level.npz`` for the level pelvis, ``hgp_table.npz`` for the
+parallelogram), and refuses a table other than the one it was trained with (the weights
+record its SHA-256).
 
 Weights are read with ``torch.load(weights_only=True)``: a file cannot run code on loading.
 """
@@ -34,11 +37,14 @@ from controller.discrete import DECISION_INTERVAL, DiscreteActionController
 from controller.dqn_lambda import ActionSets, DQNConfig, QNetwork, greedy_action
 from controller.dqn_observation import ObservationTracker
 from controller.dqn_train import WEIGHTS_FORMAT, WEIGHTS_VERSION
-from controller.hgp import HGP_DECISION_INTERVAL, with_interval
+from controller.hgp import FAMILY_TABLES, HGP_DECISION_INTERVAL, check_made_with, with_defaults
 from harness.common.errors import HarnessError
 from harness.common.io import file_sha256
 
 PRETRAINED = Path(__file__).resolve().parent / "pretrained"
+# The IK family of the shipped weights (both drive the level pelvis: docs/decisions.md, "The
+# IK family of the learned controllers"); the parameter ``ik`` defaults to it.
+SHIPPED_IK = 1
 
 
 def load_weights(path: Path) -> dict[str, Any]:
@@ -86,13 +92,14 @@ def build_network(payload: Mapping[str, Any], path: Path) -> tuple[QNetwork, DQN
     return q, config
 
 
-def trained_interval(payload: Mapping[str, Any]) -> float:
-    """The decision interval (s) the weights were trained at (their provenance's preset)."""
+def trained_with(payload: Mapping[str, Any]) -> tuple[float, int]:
+    """The decision interval (s) and IK family the weights were trained with (their
+    provenance's preset; weights from before a setting existed: its old value)."""
     try:
         preset = json.loads(payload["provenance"]).get("preset", {})
-        return float(preset.get("decision_interval", DECISION_INTERVAL))
+        return float(preset.get("decision_interval", DECISION_INTERVAL)), int(preset.get("ik", 0))
     except (KeyError, TypeError, ValueError, AttributeError, json.JSONDecodeError):
-        return DECISION_INTERVAL
+        return DECISION_INTERVAL, 0
 
 
 class _GreedyQController(DiscreteActionController):
@@ -101,7 +108,9 @@ class _GreedyQController(DiscreteActionController):
     use_hgp: ClassVar[bool] = True
     weights_env: ClassVar[str] = ""
     default_weights: ClassVar[str] = ""
-    ports: ClassVar = with_interval(DiscreteActionController.ports, HGP_DECISION_INTERVAL)
+    ports: ClassVar = with_defaults(
+        DiscreteActionController.ports, HGP_DECISION_INTERVAL, SHIPPED_IK
+    )
 
     def __init__(
         self,
@@ -117,11 +126,13 @@ class _GreedyQController(DiscreteActionController):
         if self.config.use_hgp != self.use_hgp:
             kind = "HGP + DQN(λ)" if self.config.use_hgp else "DQN(λ) alone (--no-hgp)"
             raise HarnessError(f"weights {str(self.weights_file)!r} were trained as {kind}")
+        self.trained_interval, self.trained_ik = trained_with(payload)
         hgp_table = None
         if self.use_hgp:
             from controller.hgp import load_table, table_path
 
-            path = table_path(table)
+            # default: the shipped table of the weights' IK family
+            path = table_path(table, FAMILY_TABLES.get(self.trained_ik, FAMILY_TABLES[0]))
             hgp_table = load_table(path)
             if payload.get("table_sha256") and file_sha256(path) != payload["table_sha256"]:
                 raise HarnessError(
@@ -129,18 +140,14 @@ class _GreedyQController(DiscreteActionController):
                     f"{str(self.weights_file)!r} were trained with"
                 )
         self.sets = ActionSets(hgp_table)
-        self.trained_interval = trained_interval(payload)
         self.tracker = ObservationTracker()
 
     def on_start(self) -> None:
         super().on_start()
-        interval, made = self.decision_interval, self.trained_interval
-        if abs(interval - made) > 1e-9 * max(1.0, made):
-            raise ValueError(
-                f"decision_interval = {interval!r} s, but the weights "
-                f"{str(self.weights_file)!r} were trained with decisions every {made:g} s; "
-                f"set decision_interval = {made:g}"
-            )
+        check_made_with(
+            f"the weights {str(self.weights_file)!r}",
+            self.decision_interval, self.trained_interval, self.family, self.trained_ik,
+        )  # fmt: skip
         self.tracker.reset()
         self._desired = self.cop_desired  # a parameter: fixed for the trial
 

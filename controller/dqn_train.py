@@ -29,7 +29,7 @@ import math
 import platform
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -37,9 +37,9 @@ import numpy as np
 import pandas as pd
 import torch
 
-from controller.discrete import DECISION_INTERVAL
-from controller.dqn_lambda import DQNConfig, DQNLambda
+from controller.dqn_lambda import DQNLambda
 from controller.dqn_observation import observation
+from controller.dqn_presets import PRESETS, DQNPreset, get_preset, make_preset
 from harness.common.errors import HarnessError, ParameterError
 from harness.common.io import file_sha256, write_csv_atomic, write_json_atomic
 
@@ -62,113 +62,14 @@ CURVE_COLUMNS = (
 
 
 @dataclass(frozen=True)
-class DQNPreset:
-    """The training run: how many episodes of which scenario, and DQN(λ)'s settings."""
-
-    name: str
-    episodes: int
-    episode_length_s: float
-    max_steps: int  # a budget of decisions over the whole run (the run stops there)
-    decision_interval: float = DECISION_INTERVAL  # s between two of the learner's decisions
-    fx: float = 0.0333
-    fy: float = 0.0333
-    mx: float = 20.0
-    my: float = 20.0
-    checkpoint_every: int = 10
-    # The magnitudes grow linearly from curriculum_start times (mx, my) at the first episode
-    # to their full value after curriculum_episodes (PlatformBalanceEnv); 0: full at once.
-    curriculum_episodes: int = 0
-    curriculum_start: float = 1.0
-    dqn: DQNConfig = field(default_factory=DQNConfig)
-
-
-PRESETS: dict[str, DQNPreset] = {
-    # One decision per 0.5 s, the shipped HGP table's (hgp-dqn chooses within its sets), up
-    # to 1500 episodes of at most one platform period (30 s) and 20 000 decisions in all; the
-    # magnitudes grow from a quarter to the full 20° over the first 60 episodes. The learner
-    # sees ē and its previous action besides S, its reward measures the CoP error in cm, and
-    # it explores at ε 0.3 → 0.05 inside the sets (docs/decisions.md, "DQN(λ) that balances").
-    "quick": DQNPreset(
-        name="quick",
-        episodes=1500,
-        episode_length_s=30.0,
-        max_steps=20_000,
-        decision_interval=0.5,
-        checkpoint_every=50,
-        curriculum_episodes=60,
-        curriculum_start=0.25,
-        dqn=DQNConfig(
-            gamma=0.95,
-            cop_unit=0.01,
-            inputs=("state", "cop_lowpass", "previous_action"),
-            epsilon_start=0.3,
-            epsilon_end=0.05,
-            epsilon_decay_steps=20_000,
-            refresh_every=1_000,
-        ),
-    ),
-    # The paper's Fig. 4: 322 episodes of up to 20 000 steps.
-    "paper": DQNPreset(
-        name="paper",
-        episodes=322,
-        episode_length_s=200.0,
-        max_steps=322 * 20_000,
-        checkpoint_every=5,
-        dqn=DQNConfig(epsilon_decay_steps=1_000_000),
-    ),
-}
-
-
-def get_preset(name: str) -> DQNPreset:
-    try:
-        return PRESETS[name]
-    except KeyError:
-        raise HarnessError(
-            f"unknown DQN preset {name!r}; known presets: {', '.join(PRESETS)}"
-        ) from None
-
-
-def make_preset(
-    name: str | DQNPreset,
-    lam: float | None = None,
-    use_hgp: bool = True,
-    episodes: int | None = None,
-    max_steps: int | None = None,
-    decision_interval: float | None = None,
-    inputs: tuple[str, ...] | None = None,
-) -> DQNPreset:
-    """A named preset with overrides (checked): λ, HGP or not, episodes, decision budget,
-    decision interval, the network's inputs."""
-    preset = name if isinstance(name, DQNPreset) else get_preset(name)
-    if decision_interval is not None:
-        if not (math.isfinite(decision_interval) and decision_interval > 0.0):
-            raise ParameterError(
-                "{decision_interval} {value!r} must be > 0",
-                "decision_interval",
-                value=decision_interval,
-            )
-        preset = replace(preset, decision_interval=float(decision_interval))
-    dqn = replace(preset.dqn, use_hgp=use_hgp, lam=preset.dqn.lam if lam is None else lam)
-    if inputs is not None:
-        dqn = replace(dqn, inputs=tuple(inputs))
-    for name, value in (("episodes", episodes), ("max_steps", max_steps)):
-        if value is not None and value < 1:
-            raise ParameterError("{" + name + "} {value!r} must be >= 1", name, value=value)
-    if episodes is not None:
-        preset = replace(preset, episodes=episodes)
-    if max_steps is not None:
-        preset = replace(preset, max_steps=max_steps)
-    return replace(preset, dqn=dqn)
-
-
-@dataclass(frozen=True)
 class DQNTraining:
     """One DQN(λ) training run (``harness train dqn``): what :func:`train` takes.
 
     ``preset`` is a name of :data:`PRESETS` or a :class:`DQNPreset`; ``lam``,
-    ``use_hgp``, ``episodes``, ``max_steps``, ``decision_interval`` and ``inputs`` override it
-    where not None. ``table`` is the HGP table (default: as the ``hgp`` controller finds
-    it); ``resume`` continues the run in ``out`` from its checkpoint.
+    ``use_hgp``, ``episodes``, ``max_steps``, ``decision_interval``, ``inputs`` and ``ik`` (the
+    IK family) override it where not None. ``table`` is the HGP table (default:
+    ``NAO_HARNESS_HGP_TABLE``, else the shipped table of the run's IK family); ``resume``
+    continues the run in ``out`` from its checkpoint.
     """
 
     preset: str | DQNPreset = "quick"
@@ -182,6 +83,7 @@ class DQNTraining:
     table: Path | str | None = None
     resume: bool = False
     inputs: tuple[str, ...] | None = None
+    ik: int | None = None
 
     def resolved(self) -> DQNPreset:
         """The preset with the overrides put in (checked)."""
@@ -194,6 +96,7 @@ class DQNTraining:
             max_steps=self.max_steps,
             decision_interval=self.decision_interval,
             inputs=self.inputs,
+            ik=self.ik,
         )
 
 
@@ -277,10 +180,16 @@ def load_table_for(preset: DQNPreset, table: Path | None) -> tuple[Any | None, s
     """The reduced action table (hgp-dqn) and its SHA-256; none for DQN(λ) alone."""
     if not preset.dqn.use_hgp:
         return None, None
-    from controller.hgp import load_table, table_path
+    from controller.hgp import FAMILY_TABLES, load_table, table_path
 
-    path = table_path(table)
-    return load_table(path), file_sha256(path)
+    path = table_path(table, FAMILY_TABLES.get(preset.ik, FAMILY_TABLES[0]))
+    hgp_table = load_table(path)
+    if hgp_table.ik != preset.ik:
+        raise HarnessError(
+            f"HGP table {str(path)!r} models the robot driven through IK family "
+            f"{hgp_table.ik}, but the run's actions drive IK family {preset.ik}"
+        )
+    return hgp_table, file_sha256(path)
 
 
 def train_dqn(
@@ -364,6 +273,7 @@ def _train(
         fx=preset.fx, fy=preset.fy, mx=preset.mx, my=preset.my,
         duration=preset.episode_length_s, decision_interval=preset.decision_interval,
         curriculum_episodes=preset.curriculum_episodes, curriculum_start=preset.curriculum_start,
+        ik=preset.ik,
     )  # fmt: skip
     env.episodes = start_episode  # the curriculum's clock, where a resumed run left it
     wall = time.perf_counter()
@@ -429,16 +339,19 @@ def _command(preset: DQNPreset, seed: int) -> str:
         words.append(f"--decision-interval {preset.decision_interval:g}")
     if named is None or preset.dqn.inputs != named.dqn.inputs:
         words.append(f"--inputs {','.join(preset.dqn.inputs)}")
+    if named is None or preset.ik != named.ik:
+        words.append(f"--ik {preset.ik}")
     return " ".join(words)
 
 
 def _learning_settings(settings: dict[str, Any]) -> dict[str, Any]:
     """What decides the learning; the episode count and step budget only say when to stop,
     so a resumed run may extend them. Checkpoints of version 0.1.0 call the preset
-    "profile"."""
+    "profile"; checkpoints from before the IK family was a setting drove the parallelogram."""
     settings = dict(settings)
     named = settings.pop("preset", None) or settings.pop("profile")
     preset = {k: v for k, v in named.items() if k not in ("episodes", "max_steps")}
+    preset.setdefault("ik", 0)
     return {**settings, "preset": preset}
 
 

@@ -12,7 +12,11 @@ decision of the table's length ahead. The parameter's default is the shipped tab
 
 Which table: the ``table`` argument of the constructor, else the file named by the
 environment variable ``NAO_HARNESS_HGP_TABLE``, else ``controller/pretrained/hgp_table.npz``
-inside the installed package. Make one with ``harness train hgp --preset quick``.
+inside the installed package (the parallelogram IK family's, ``ik = 0``, the parameter's
+default). Make one with ``harness train hgp --preset quick``. The level-pelvis family's
+table, ``pretrained/hgp_table_level.npz`` (``--preset quick-level``), is the hybrid's; use it
+with ``hgp[ik=1]`` and ``NAO_HARNESS_HGP_TABLE`` pointing at it. A table records its family
+and an ``ik`` other than its own is refused, as another decision interval is.
 """
 
 from __future__ import annotations
@@ -35,6 +39,10 @@ if TYPE_CHECKING:
 
 TABLE_ENV = "NAO_HARNESS_HGP_TABLE"
 DEFAULT_TABLE = Path(__file__).resolve().parent / "pretrained" / "hgp_table.npz"
+# The shipped table of each IK family (controller.ik.IKFamily): the parallelogram's is the
+# `hgp` controller's, the level pelvis's the hybrid's (docs/decisions.md, "The IK family of
+# the learned controllers").
+FAMILY_TABLES = {0: DEFAULT_TABLE, 1: DEFAULT_TABLE.with_name("hgp_table_level.npz")}
 # s, the shipped table's decision interval (docs/decisions.md, "The CoP error as HGP state,
 # and half-second decisions for the HGP")
 HGP_DECISION_INTERVAL = 0.5
@@ -72,9 +80,31 @@ def load_table(path: Path) -> ActionTable:
     return _cache[key]
 
 
-def with_interval(ports: tuple[PortInfo, ...], interval: float) -> tuple[PortInfo, ...]:
-    """``ports`` with the default of ``decision_interval`` set to ``interval`` (s)."""
-    return tuple(replace(p, start=interval) if p.name == "decision_interval" else p for p in ports)
+def with_defaults(
+    ports: tuple[PortInfo, ...], interval: float, ik: int | None = None
+) -> tuple[PortInfo, ...]:
+    """``ports`` with the defaults of ``decision_interval`` (s) and, if given, ``ik`` set."""
+    starts: dict[str, float | int] = {"decision_interval": interval}
+    if ik is not None:
+        starts["ik"] = int(ik)
+    return tuple(replace(p, start=starts[p.name]) if p.name in starts else p for p in ports)
+
+
+def check_made_with(
+    what: str, interval: float, made_interval: float, family: int, made_family: int
+) -> None:
+    """Refuse a decision interval or an IK family other than the artifact's (``what``):
+    its model or Q-values describe the robot decided and driven as it was made."""
+    if abs(interval - made_interval) > 1e-9 * max(1.0, made_interval):
+        raise ValueError(
+            f"decision_interval = {interval!r} s, but {what} was made with decisions every "
+            f"{made_interval:g} s; set decision_interval = {made_interval:g}"
+        )
+    if int(family) != int(made_family):
+        raise ValueError(
+            f"ik = {int(family)}, but {what} was made with IK family {int(made_family)}; "
+            f"set ik = {int(made_family)}"
+        )
 
 
 class HGPController(DiscreteActionController):
@@ -83,7 +113,7 @@ class HGPController(DiscreteActionController):
     description: ClassVar[str] = (
         "HGP only: least expected cost (Eq. 9) in the reduced action set of the nearest state"
     )
-    ports: ClassVar = with_interval(DiscreteActionController.ports, HGP_DECISION_INTERVAL)
+    ports: ClassVar = with_defaults(DiscreteActionController.ports, HGP_DECISION_INTERVAL)
 
     def __init__(self, name: str = "controller", table: str | Path | None = None) -> None:
         from gp.state import StateReader
@@ -98,13 +128,10 @@ class HGPController(DiscreteActionController):
 
     def on_start(self) -> None:
         super().on_start()
-        interval, made = self.decision_interval, self.table.decision_interval
-        if abs(interval - made) > 1e-9 * max(1.0, made):
-            raise ValueError(
-                f"decision_interval = {interval!r} s, but the HGP table "
-                f"{str(self.table_file)!r} was made with decisions every {made:g} s; "
-                f"set decision_interval = {made:g}"
-            )
+        check_made_with(
+            f"the HGP table {str(self.table_file)!r}",
+            self.decision_interval, self.table.decision_interval, self.family, self.table.ik,
+        )  # fmt: skip
         self.reader.reset()
         self._desired = self.cop_desired  # a parameter: fixed for the trial
 
@@ -114,3 +141,16 @@ class HGPController(DiscreteActionController):
 
     def choose(self, t: float, state: np.ndarray) -> int:
         return self._best[self.table.nearest_state(self.reader.vector(state))]
+
+
+class LevelHGPController(HGPController):
+    """``hgp`` on the level-pelvis IK family's table (``ik = 1``), the hybrid's own sets: the
+    paper's "HGP only" beside the shipped ``hgp-dqn``."""
+
+    description: ClassVar[str] = (
+        "HGP only on the level-pelvis table (ik = 1): the greedy choice in hgp-dqn's own sets"
+    )
+    ports: ClassVar = with_defaults(DiscreteActionController.ports, HGP_DECISION_INTERVAL, 1)
+
+    def __init__(self, name: str = "controller", table: str | Path | None = None) -> None:
+        super().__init__(name, FAMILY_TABLES[1] if table is None else table)

@@ -36,15 +36,16 @@ from __future__ import annotations
 import json
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from controller.ankle_pd import DEFAULT_GAINS, AnklePDGains, AnklePDLaw
 from controller.ankle_pd_discrete import DiscreteAnklePDController
-from controller.discrete import DECISION_INTERVAL, DiscreteActionController
+from controller.discrete import DECISION_INTERVAL, DiscreteActionController, ik_family
 from controller.ik import ACTION_LEVELS, ACTIONS
 from gp.coverage import COVERAGE, coverage_rows, coverage_summary
 from gp.state import COP_TIME_CONSTANT, lowpass_cop_error
@@ -119,12 +120,18 @@ class PerturbedAnklePDController(DiscreteAnklePDController):
         perturb: float = 0.5,
         levels: int = 2,
         uniform: float = 0.1,
+        gains: Mapping[str, float] | None = None,
     ) -> None:
         self.perturb, self.levels, self.uniform = float(perturb), int(levels), float(uniform)
+        # the baseline's gains where they differ from ankle-pd's defaults (CollectSettings)
+        self.gains = dict(gains or {})
         super().__init__(name)
 
     def on_start(self) -> None:
         super().on_start()
+        if self.gains:
+            values = {name: float(self.get_value(name)) for name in asdict(DEFAULT_GAINS)}
+            self.law = AnklePDLaw(AnklePDGains(**{**values, **self.gains}), self.family)
         self.rng = np.random.default_rng(self.seed)
 
     def choose(self, t: float, state: np.ndarray) -> int:
@@ -166,8 +173,25 @@ class CollectSettings:
     # episode length drawn uniformly from [min, max] (s); None: episode_length_s
     episode_length_range_s: tuple[float, float] | None = None
     cop_time_constant: float = COP_TIME_CONSTANT  # s, the low-pass of the recorded ē
+    # IK family of the collection controllers (controller.ik.IKFamily): the table models the
+    # robot driven through it, so the controllers that use the table must drive it alike
+    ik: int = 0
+    # perturbed-ankle-pd: gains of the baseline other than ankle-pd's defaults, as (name,
+    # value) pairs of controller.ankle_pd.AnklePDGains (the defaults are tuned for ik = 0)
+    baseline_gains: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self) -> None:
+        try:
+            ik_family(self.ik)
+        except ValueError as e:
+            raise HarnessError(str(e)) from None
+        known = set(asdict(DEFAULT_GAINS))
+        for name, _ in self.baseline_gains:
+            if name not in known:
+                raise HarnessError(
+                    f"baseline gain {name!r} is not an ankle-pd gain; "
+                    f"known: {', '.join(sorted(known))}"
+                )
         if not (math.isfinite(self.decision_interval) and self.decision_interval > 0):
             raise ParameterError(
                 "{decision_interval} {value!r} must be > 0",
@@ -217,7 +241,7 @@ class CollectSettings:
             return RandomActionController(name="controller", hold_steps=self.hold_steps)
         return PerturbedAnklePDController(
             name="controller", perturb=self.perturb, levels=self.perturb_levels,
-            uniform=self.uniform,
+            uniform=self.uniform, gains=dict(self.baseline_gains),
         )  # fmt: skip
 
 
@@ -383,7 +407,10 @@ def collect(
         if settings.policy == "random"
         else RandomActionController(name="controller", hold_steps=settings.hold_steps)
     )
-    trial.controller_parameters = {"decision_interval": settings.decision_interval}
+    trial.controller_parameters = {
+        "decision_interval": settings.decision_interval,
+        "ik": float(settings.ik),
+    }
     desired = desired_cop(trial.step)
     parts: list[dict[str, np.ndarray]] = []
     episodes: list[dict[str, Any]] = []

@@ -326,12 +326,13 @@ def build_table(
     provenance: dict[str, Any] | None = None,
     decision_interval: float = V1_DECISION_INTERVAL,
     cop_time_constant: float = COP_TIME_CONSTANT,
+    ik: int = 0,
 ) -> HGPResult:
     """Data -> layer 1 -> grid -> layer 2 -> Eq. 9 -> reduced action table.
 
     ``states`` are in the order of ``settings.state``'s space (:mod:`gp.state`);
-    ``decision_interval`` and ``cop_time_constant`` are the data's, recorded in the table so
-    that a controller decides as the data did."""
+    ``decision_interval``, ``cop_time_constant`` and ``ik`` (the IK family) are the data's,
+    recorded in the table so that a controller decides as the data did."""
     previous_threads = torch.get_num_threads()
     if settings.threads is not None:
         torch.set_num_threads(settings.threads)
@@ -393,6 +394,7 @@ def build_table(
         state_names=STATE_SPACES[settings.state],
         decision_interval=decision_interval,
         cop_time_constant=cop_time_constant,
+        ik=ik,
     )
     return HGPResult(
         result_table, layer1, hyper2, costs, timings, (mean2, var2), standard_error.numpy()

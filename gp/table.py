@@ -14,6 +14,9 @@ key                shape, dtype                meaning
                                                the model (version 2; version 1: 0.1)
 ``cop_time_constant`` (), float64              s, the ``cop`` state's CoP error low-pass
                                                (version 2)
+``ik``             (), int64                   IK family the data drove the robot through
+                                               (:class:`controller.ik.IKFamily`); written
+                                               only when not 0, absent means 0
 ``grid_levels``    (4, G), float64             the G levels of each state dimension (m,
                                                rad, rad/s), increasing; the grid is their
                                                Cartesian product, C order (last fastest)
@@ -49,6 +52,7 @@ FORMAT = "nao-harness-hgp-table"
 VERSION = 2
 READABLE_VERSIONS = (1, 2)
 STATE_NAMES = PAPER_STATE  # the state of version-1 tables
+IK_FAMILIES = (0, 1)  # controller.ik.IKFamily (not imported: gp.table stays torch- and plant-free)
 V1_DECISION_INTERVAL = 0.1  # s: every version-1 table was made with 0.1 s decisions
 
 
@@ -65,8 +69,12 @@ class ActionTable:
     state_names: tuple[str, ...] = PAPER_STATE
     decision_interval: float = V1_DECISION_INTERVAL  # s
     cop_time_constant: float = COP_TIME_CONSTANT  # s, used by the ``cop`` state only
+    ik: int = 0  # IK family of the data (controller.ik.IKFamily): the controllers must use it
 
     def __post_init__(self) -> None:
+        if self.ik not in IK_FAMILIES:
+            raise HarnessError(f"IK family {self.ik!r} is not one of {IK_FAMILIES}")
+        self.ik = int(self.ik)
         self.state_names = tuple(str(n) for n in self.state_names)
         state_space(self.state_names)  # a clear error for an unknown state
         if not (math.isfinite(self.decision_interval) and self.decision_interval > 0):
@@ -151,6 +159,8 @@ class ActionTable:
             costs=self.costs.astype(np.float32),
             sizes=self.sizes.astype(np.int16),
             provenance=np.array(json.dumps(self.provenance, sort_keys=True)),
+            # only when not the default, so that a parallelogram table keeps its bytes
+            **({"ik": np.array(self.ik, dtype=np.int64)} if self.ik else {}),
         )
         return path
 
@@ -190,6 +200,8 @@ class ActionTable:
                 "decision_interval": float(arrays["decision_interval"]),
                 "cop_time_constant": float(arrays["cop_time_constant"]),
             }
+            if "ik" in arrays:
+                extra["ik"] = int(arrays["ik"])
         try:
             provenance = json.loads(str(arrays["provenance"]))
         except json.JSONDecodeError:

@@ -62,34 +62,59 @@ class HGPPreset:
     target: str = "raw"
 
 
+# The level pelvis's collection baseline: ankle-pd-discrete with lower integral gains
+LEVEL_BASELINE_GAINS = (("ki_pitch", 4.0), ("ki_roll", 4.0), ("kii_pitch", 1.0), ("kii_roll", 1.0))
+QUICK = HGPPreset(
+    name="quick",
+    # Data that stand (docs/decisions.md, "Half-second decisions for the HGP"): 100
+    # episodes of ankle-pd-discrete with random perturbations (40 % of decisions moved by
+    # up to 2 levels, 20 % any action) and, interleaved, 400 random-action episodes so
+    # that every action has tuples; platforms up to the training scenario's 20°.
+    collect=CollectSettings(
+        episodes=500,
+        episode_length_s=20.0,
+        frequency_hz=(0.0333, 0.15),
+        magnitude_deg=(0.0, 20.0),
+        decision_interval=0.5,
+        policy="perturbed-ankle-pd",
+        perturb=0.4,
+        perturb_levels=2,
+        uniform=0.2,
+        random_share=0.8,
+    ),
+    # The cost over two decisions (1 s: the action, then no change; gp.horizon), 16
+    # rollouts per state and action (docs/decisions.md, "The horizon").
+    hgp=HGPSettings(n_max=200, n_fit=100, n_min=15, state="cop", horizon=2, rollouts=16),
+    # Λ at twice the stable region's half-widths: the errors the robot shows reach tens
+    # of mm (docs/decisions.md); the picks were the same at 1× and 4×. Cautious: a
+    # prediction's uncertainty cannot lower its cost (gp.cost).
+    cost=CostSettings(half_widths=(0.01, 0.02), uncertainty="cautious"),
+    rule=ReductionRule(always=SMALL_ACTIONS),
+    target="lowpass",
+)
+
+
 PRESETS: dict[str, HGPPreset] = {
-    "quick": HGPPreset(
-        name="quick",
-        # Data that stand (docs/decisions.md, "Half-second decisions for the HGP"): 100
-        # episodes of ankle-pd-discrete with random perturbations (40 % of decisions moved by
-        # up to 2 levels, 20 % any action) and, interleaved, 400 random-action episodes so
-        # that every action has tuples; platforms up to the training scenario's 20°.
-        collect=CollectSettings(
-            episodes=500,
-            episode_length_s=20.0,
-            frequency_hz=(0.0333, 0.15),
-            magnitude_deg=(0.0, 20.0),
-            decision_interval=0.5,
-            policy="perturbed-ankle-pd",
-            perturb=0.4,
-            perturb_levels=2,
-            uniform=0.2,
-            random_share=0.8,
+    "quick": QUICK,
+    # The level-pelvis IK family's table (IKFamily.LEVEL), the hybrid's (docs/decisions.md,
+    # "The IK family of the learned controllers"): quick's model, cost and platforms; the
+    # data-collection baseline drives the level pelvis with lower integral gains (ankle-pd's
+    # defaults, tuned for the parallelogram at 10 ms, fall within 7 s at 20° when deciding
+    # every 0.5 s through it), perturbed more gently (30 % of decisions by one level, 10 %
+    # any action: quick's perturbations topple it in 86 of 100 episodes), on the slow
+    # platforms it can stand (its roll bandwidth ends near 0.06 Hz).
+    "quick-level": replace(
+        QUICK,
+        name="quick-level",
+        collect=replace(
+            QUICK.collect,
+            frequency_hz=(0.0333, 0.06),
+            perturb=0.3,
+            perturb_levels=1,
+            uniform=0.1,
+            ik=1,
+            baseline_gains=LEVEL_BASELINE_GAINS,
         ),
-        # The cost over two decisions (1 s: the action, then no change; gp.horizon), 16
-        # rollouts per state and action (docs/decisions.md, "The horizon").
-        hgp=HGPSettings(n_max=200, n_fit=100, n_min=15, state="cop", horizon=2, rollouts=16),
-        # Λ at twice the stable region's half-widths: the errors the robot shows reach tens
-        # of mm (docs/decisions.md); the picks were the same at 1× and 4×. Cautious: a
-        # prediction's uncertainty cannot lower its cost (gp.cost).
-        cost=CostSettings(half_widths=(0.01, 0.02), uncertainty="cautious"),
-        rule=ReductionRule(always=SMALL_ACTIONS),
-        target="lowpass",
     ),
     "paper-quick": HGPPreset(
         name="paper-quick",
@@ -201,6 +226,7 @@ def fit_from_data(
         provenance=provenance,
         decision_interval=float(made["decision_interval"]),
         cop_time_constant=float(made["cop_time_constant"]),
+        ik=int(made.get("ik", 0)),  # data collected before the setting existed: parallelogram
     )
 
 

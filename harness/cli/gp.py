@@ -11,8 +11,9 @@ from harness.cli.options import training_options
 
 @click.command("hgp")
 @training_options(
-    "Pipeline settings: quick (the cop state at 0.5 s decisions, minutes), paper-quick "
-    "(the paper's state and random data, minutes) or paper (the paper's data budget, hours).",
+    "Pipeline settings: quick (the cop state at 0.5 s decisions, minutes), quick-level (the "
+    "same for the level-pelvis IK, ik = 1: the hybrid's table), paper-quick (the paper's "
+    "state and random data, minutes) or paper (the paper's data budget, hours).",
     Path("results/train/hgp"),
     "Folder for transitions.npz, hgp_table.npz and manifest.json.",
 )

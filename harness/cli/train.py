@@ -55,6 +55,14 @@ DQN_OPTIONS = {"use_hgp": "--no-hgp"}
     help="What the Q-network reads, comma-separated from state (S), cop_lowpass (ē) and "
     "previous_action [default: the preset's; quick: all three].",
 )
+@click.option(
+    "--ik",
+    default=None,
+    type=int,
+    help="IK family the actions drive: 0 parallelogram, 1 level pelvis [default: the "
+    "preset's, 1 for quick]; the HGP table must be of the same family (default: the shipped "
+    "one of it).",
+)
 def dqn(
     lam: float | None,
     preset: str,
@@ -67,6 +75,7 @@ def dqn(
     max_steps: int | None,
     decision_interval: float | None,
     inputs: str | None,
+    ik: int | None,
 ) -> None:
     """Train DQN(λ) on the co-simulated robot (with the HGP's reduced action sets unless
     --no-hgp); the `hgp-dqn` and `dqn` controllers load the weights it writes."""
@@ -81,6 +90,7 @@ def dqn(
         preset=preset, seed=seed, out=out, lam=lam, use_hgp=not no_hgp, episodes=episodes,
         max_steps=max_steps, decision_interval=decision_interval, table=table, resume=resume,
         inputs=None if inputs is None else tuple(v.strip() for v in inputs.split(",")),
+        ik=ik,
     )  # fmt: skip
     with option_names(**DQN_OPTIONS):
         settings = run.resolved()

@@ -33,5 +33,9 @@ def test_the_example_trial_file_is_the_evaluate_trial(tmp_path):
     trial = pd.read_csv(tmp_path / "ev" / "timeseries.csv")
     assert len(system) == len(trial) == 1001
     np.testing.assert_array_equal(system["time"], trial["time_s"])
+    # The same trial: equal to the plant's rounding. On some CPUs the two command paths round
+    # the plant's arithmetic differently (CoP differences of 4e-11 m, a relative 1e-8, seen on
+    # AVX-512 machines); any difference of system or settings is orders of magnitude larger.
     for column, same in PAIRS.items():
-        np.testing.assert_array_equal(system[column], trial[same], err_msg=column)
+        np.testing.assert_allclose(system[column], trial[same], rtol=1e-6, atol=1e-9,
+                                   err_msg=column)  # fmt: skip

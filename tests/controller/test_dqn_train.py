@@ -53,7 +53,7 @@ def test_training_writes_curve_checkpoint_weights_and_manifest(straight):
     m = json.loads((out / "manifest.json").read_text())
     assert m["steps"] == int(curve["steps"].sum())
     assert m["files"]["weights.pt"] == file_sha256(out / "weights.pt")
-    assert m["table_sha256"] == file_sha256(PRETRAINED / "hgp_table.npz")
+    assert m["table_sha256"] == file_sha256(PRETRAINED / "hgp_table_level.npz")  # quick's ik
     payload = torch.load(out / "weights.pt", weights_only=True)
     assert json.loads(payload["config"])["lam"] == 0.6
 
@@ -101,8 +101,22 @@ def test_the_weights_decision_interval_is_the_default_and_another_is_refused(str
     c = HGPDQNController(weights=straight.weights_path)
     assert c.trained_interval == 0.5 and c.decision_interval == 0.5
     c.set_value("decision_interval", 0.1)
-    with pytest.raises(ValueError, match=r"trained with decisions every 0.5 s; set decision_int"):
+    with pytest.raises(ValueError, match=r"made with decisions every 0.5 s; set decision_int"):
         c.on_start()
+
+
+def test_the_weights_ik_family_is_checked_and_a_table_of_another_family_refused(
+    straight, tmp_path: Path
+):
+    c = HGPDQNController(weights=straight.weights_path)
+    assert c.trained_ik == 1 and c.get_value("ik") == 1  # the quick preset's, the default
+    c.set_value("ik", 0)
+    with pytest.raises(ValueError, match=r"made with IK family 1; set ik = 1"):
+        c.on_start()
+    # the parallelogram's table under a run that drives the level pelvis
+    with pytest.raises(HarnessError, match="IK family 0, but the run's actions drive IK family 1"):
+        train_dqn(_preset(), seed=0, out=tmp_path / "run", table=PRETRAINED / "hgp_table.npz")
+    assert not (tmp_path / "run").exists()
 
 
 def test_the_kind_of_weights_must_match_the_controller(straight):
@@ -113,7 +127,7 @@ def test_the_kind_of_weights_must_match_the_controller(straight):
 def test_a_table_other_than_the_trained_one_is_refused(straight, tmp_path: Path):
     from gp.table import ActionTable
 
-    t = ActionTable.load(PRETRAINED / "hgp_table.npz")
+    t = ActionTable.load(PRETRAINED / "hgp_table_level.npz")
     t.provenance = {"changed": True}
     t.save(tmp_path / "other.npz")
     with pytest.raises(HarnessError, match="not the one the weights"):
@@ -121,7 +135,7 @@ def test_a_table_other_than_the_trained_one_is_refused(straight, tmp_path: Path)
 
 
 def test_pretrained_artifacts_load_by_default_and_are_small():
-    for name in ("hgp_dqn.pt", "dqn.pt", "hgp_table.npz"):
+    for name in ("hgp_dqn.pt", "dqn.pt", "hgp_table.npz", "hgp_table_level.npz"):
         path = PRETRAINED / name
         assert path.is_file(), path
         assert path.stat().st_size < 1_000_000, (name, path.stat().st_size)
@@ -142,6 +156,7 @@ def test_pretrained_artifacts_load_by_default_and_are_small():
         (["--seed", "-1"], "--seed -1 must be >= 0"),
         (["--episodes", "0"], "--episodes 0 must be >= 1"),
         (["--resume"], "no checkpoint.pt"),
+        (["--ik", "2"], "--ik 2 is not an IK family; allowed: 0, 1"),
     ],
 )
 def test_bad_training_options_are_one_line_errors(tmp_path: Path, args, fragment):

@@ -105,6 +105,16 @@ def test_a_decision_interval_other_than_the_tables_is_refused(tmp_path: Path):
         c.on_start()
 
 
+def test_an_ik_family_other_than_the_tables_is_refused(tmp_path: Path):
+    _table(tmp_path / "t.npz", ik=1)
+    c = HGPController(table=tmp_path / "t.npz")
+    c.set_value("ik", 0)
+    with pytest.raises(ValueError, match=r"made with IK family 1; set ik = 1"):
+        c.on_start()
+    c.set_value("ik", 1)
+    c.on_start()  # the table's family is accepted
+
+
 # ---- on the plant: the shipped table -------------------------------------------------------------
 # The check of HGP only: it stands on a still, level platform (60 s) in every one of 10
 # seeds (here), and at 0.0333 Hz, 20° on both axes (30 s) in at least 8 of 10 (in

@@ -91,6 +91,17 @@ def test_round_trip_without_pickle(tmp_path: Path):
     assert back.best_action(5) == t.best_action(5)
 
 
+def test_the_ik_family_round_trips_and_a_parallelogram_table_keeps_its_bytes(tmp_path: Path):
+    t = _small_table()
+    with np.load(t.save(tmp_path / "p.npz"), allow_pickle=False) as data:
+        assert "ik" not in data.files  # tables made before the setting read the same
+    assert ActionTable.load(tmp_path / "p.npz").ik == 0
+    t.ik = 1
+    assert ActionTable.load(t.save(tmp_path / "level.npz")).ik == 1
+    with pytest.raises(HarnessError, match="IK family 2 is not one of"):
+        _small_table().__class__(t.grid_levels, t.actions, t.table, t.costs, t.sizes, ik=2)
+
+
 def _rewrite(src: Path, dst: Path, **changes) -> Path:
     with np.load(src, allow_pickle=False) as data:
         arrays = {k: data[k] for k in data.files}

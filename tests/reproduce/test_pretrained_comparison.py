@@ -1,5 +1,9 @@
 """The pretrained controllers against each other, from `harness reproduce table1` itself:
-0.0333 Hz, 20° on both axes, 20 seeds (the comparison of issue 8 and the paper's Fig. 5)."""
+0.0333 Hz, 20° on both axes, 20 seeds (the comparison of issue 8 and the paper's Fig. 5).
+
+`hgp-dqn` and `dqn` drive the level pelvis (ik = 1) and `hgp-level` is the hybrid's own table
+alone; `hgp` is the parallelogram's table (ik = 0) and `ankle-pd` the classical controller
+with its default (parallelogram) IK."""
 
 from __future__ import annotations
 
@@ -9,7 +13,7 @@ import pandas as pd
 import pytest
 from cli_helpers import run_harness
 
-CONTROLLERS = ("hgp-dqn", "hgp", "dqn", "ankle-pd")
+CONTROLLERS = ("hgp-dqn", "hgp", "hgp-level", "dqn", "ankle-pd")
 
 
 @pytest.fixture(scope="module")
@@ -43,32 +47,21 @@ def test_ankle_pd_stands_in_every_seed(table: pd.DataFrame):
     assert table.loc["ankle-pd", "n_trials"] == 20
 
 
-def test_the_hybrid_stands_in_every_seed_and_as_long_as_either_half(table: pd.DataFrame):
-    """The retrained hybrid (the cop-state table's sets at 0.5 s decisions) stands in 20 of
-    20 seeds. Standing time cannot exceed the 30 s trial, so against hgp, which also stands
-    the whole trial, the ordering is >=; DQN(λ) alone with the same budget falls in some
-    seeds. Whether fine-tuning beats the table is the CoP error's test below."""
+def test_the_hybrid_stands_in_every_seed(table: pd.DataFrame):
+    """The retrained hybrid stands in 20 of 20 seeds, as long as any other controller (the
+    30 s trial is the most there is), and longer than its own table alone."""
     assert table.loc["hgp-dqn", "success_rate"] == 1.0
     assert table.loc["hgp-dqn", "n_trials"] == 20
     t = table["standing_time_mean_s"]
-    assert t["hgp-dqn"] >= t["hgp"] > t["dqn"], t.to_dict()
+    assert t["hgp-dqn"] >= t.max() - 1e-9, t.to_dict()
+    assert t["hgp-dqn"] > t["hgp-level"], t.to_dict()
 
 
-def test_the_hybrid_has_less_cop_error_than_dqn_alone(table: pd.DataFrame):
-    """Time-matched (a fall counts at the error at the fall): the HGP's sets help DQN(λ)."""
-    err = table["cop_err_true_timematched_mean_m"]
-    assert err["hgp-dqn"] < err["dqn"], err.to_dict()
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason="not reached with the shipped weights: hgp-dqn's time-matched true CoP error at 20° "
-    "is 0.0257 m, not below hgp's 0.0255 m, and ankle-pd's is 0.0217 m (README, 'What the "
-    "learned controllers reach')",
-)
 def test_the_hybrid_has_the_least_cop_error(table: pd.DataFrame):
-    """The paper's ordering: the fine-tuned hybrid has a lower CoP error than the HGP's table
-    alone and than DQN(λ) alone, and no more than the classical ankle-pd."""
+    """The paper's ordering, time-matched (a fall counts at the error at the fall): the
+    fine-tuned hybrid has less CoP error than its own table alone (`hgp-level`), than the
+    parallelogram table (`hgp`) and DQN(λ) alone, and no more than the classical `ankle-pd`.
+    Measured: README, "What the learned controllers reach"."""
     err = table["cop_err_true_timematched_mean_m"]
-    assert err["hgp-dqn"] < min(err["hgp"], err["dqn"]), err.to_dict()
+    assert err["hgp-dqn"] < min(err["hgp-level"], err["hgp"], err["dqn"]), err.to_dict()
     assert err["hgp-dqn"] <= err["ankle-pd"], err.to_dict()

@@ -53,7 +53,7 @@ def test_hgp_only_rows_are_plain_trials_of_the_hgp_controller(fig5: Path):
     p = make_preset("quick")
     row = table[(table["label"] == HGP_ONLY) & (table["seed"] == 0)].iloc[1]
     scenario = Scenario(fx=p.fx, fy=p.fy, mx=p.mx, my=p.my, duration=30.0, max_duration=30.0)
-    ref = run_trial("hgp", scenario, seed=episode_seed(0, 1), timeseries=False).summary
+    ref = run_trial("hgp-level", scenario, seed=episode_seed(0, 1), timeseries=False).summary
     assert row["end_time_s"] == pytest.approx(ref["end_time_s"])
     assert row["cop_err_true_mean_m"] == pytest.approx(ref["cop_err_true_mean_m"], rel=1e-12)
 
