@@ -3,8 +3,13 @@
 The trials in ``tests/data/reference_trials/`` were run with the loop as it was before the
 speed work (platform, plant, sensors with the Kalman filter, master, observers) and stored:
 the summary row of each and every tenth step (and the last) of a few columns of its time
-series. The test reruns them and asks for the same values bit for bit: the speed work keeps
-every floating-point operation of the old code in the same order, so nothing may differ.
+series. The test reruns them and asks for the same values: the speed work keeps every
+floating-point operation of the old code in the same order, so on the CPU that wrote the
+reference nothing differs, bit for bit. Another CPU rounds the plant's arithmetic
+differently (the FSR forces differ by a relative 1e-9 on AVX-512 machines), so the values
+are compared to a relative RTOL (an absolute ATOL near zero), far below what any change of
+the loop does (one step of delay, another filter gain or integration order moves them by
+1e-4 and more), and the step of a fall, its cause and every Boolean exactly.
 
 The controllers are ones whose behaviour no other change touches: ``hold`` and
 :class:`CopAnkleLaw` below, a test-only controller that writes joint targets straight from
@@ -33,6 +38,8 @@ from harness.trials.scenario import Scenario
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "reference_trials"
 EVERY = 10  # stored rows: every tenth step and the last
+RTOL = 1e-6  # another CPU's rounding of the plant (module text)
+ATOL = 1e-7  # the same near zero (m, rad, rad/s, N: far below any physical effect)
 
 COLUMNS = (
     "time_s",
@@ -159,7 +166,7 @@ def _read(path: Path) -> pd.DataFrame:
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
-def test_stored_trial_is_reproduced_bit_for_bit(case):
+def test_stored_trial_is_reproduced(case):
     name, controller, scenario, seed = case
     summary, stored = run_case(controller, scenario, seed)
     expected = _read(DATA / f"{name}.csv")
@@ -171,7 +178,8 @@ def test_stored_trial_is_reproduced_bit_for_bit(case):
         if got.dtype == bool or want.dtype == bool:
             assert np.array_equal(got.astype(bool), want.astype(bool)), column
         else:
-            assert np.array_equal(got.astype(float), want.astype(float)), column
+            np.testing.assert_allclose(got.astype(float), want.astype(float), rtol=RTOL,
+                                       atol=ATOL, err_msg=column)  # fmt: skip
     reference = _read(DATA / "summary.csv").set_index("case").loc[name]
     assert bool(summary["success"]) == bool(reference["success"])
     for column in SUMMARY_COLUMNS[1:]:
@@ -182,7 +190,7 @@ def test_stored_trial_is_reproduced_bit_for_bit(case):
         elif isinstance(want, float) and math.isnan(want):
             assert math.isnan(got), column
         else:
-            assert float(got) == float(want), column
+            assert float(got) == pytest.approx(float(want), rel=RTOL, abs=ATOL), column
 
 
 def test_the_cases_include_a_fall_and_feedback():
