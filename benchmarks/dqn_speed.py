@@ -48,10 +48,10 @@ FIELDS = ("what", "setting", "count", "repeats", "median", "min", "unit", "ratio
 
 def _filled_agent(n: int, use_hgp: bool) -> DQNLambda:
     from controller.dqn_train import get_preset
-    from controller.hgp import FAMILY_TABLES, load_table, table_path
+    from controller.hgp import load_table, table_path
 
     # the table the quick preset's hybrid chooses in (that of its IK family)
-    table = load_table(table_path(None, FAMILY_TABLES[get_preset("quick").ik])) if use_hgp else None
+    table = load_table(table_path(None, get_preset("quick").ik)) if use_hgp else None
     agent = DQNLambda(DQNConfig(use_hgp=use_hgp, memory_size=n), (0.0, 0.0), table, seed=0)
     rng = np.random.default_rng(0)
     block = {

@@ -37,7 +37,7 @@ from controller.discrete import DECISION_INTERVAL, DiscreteActionController
 from controller.dqn_lambda import ActionSets, DQNConfig, QNetwork, greedy_action
 from controller.dqn_observation import ObservationTracker
 from controller.dqn_train import WEIGHTS_FORMAT, WEIGHTS_VERSION
-from controller.hgp import FAMILY_TABLES, HGP_DECISION_INTERVAL, check_made_with, with_defaults
+from controller.hgp import HGP_DECISION_INTERVAL, check_made_with, with_defaults
 from harness.common.errors import HarnessError
 from harness.common.io import file_sha256
 
@@ -131,8 +131,7 @@ class _GreedyQController(DiscreteActionController):
         if self.use_hgp:
             from controller.hgp import load_table, table_path
 
-            # default: the shipped table of the weights' IK family
-            path = table_path(table, FAMILY_TABLES.get(self.trained_ik, FAMILY_TABLES[0]))
+            path = table_path(table, self.trained_ik)  # default: the weights' family's
             hgp_table = load_table(path)
             if payload.get("table_sha256") and file_sha256(path) != payload["table_sha256"]:
                 raise HarnessError(

@@ -180,9 +180,9 @@ def load_table_for(preset: DQNPreset, table: Path | None) -> tuple[Any | None, s
     """The reduced action table (hgp-dqn) and its SHA-256; none for DQN(λ) alone."""
     if not preset.dqn.use_hgp:
         return None, None
-    from controller.hgp import FAMILY_TABLES, load_table, table_path
+    from controller.hgp import load_table, table_path
 
-    path = table_path(table, FAMILY_TABLES.get(preset.ik, FAMILY_TABLES[0]))
+    path = table_path(table, preset.ik)
     hgp_table = load_table(path)
     if hgp_table.ik != preset.ik:
         raise HarnessError(

@@ -50,12 +50,13 @@ HGP_DECISION_INTERVAL = 0.5
 _cache: dict[tuple[str, int, int], ActionTable] = {}
 
 
-def table_path(table: str | Path | None = None, default: Path = DEFAULT_TABLE) -> Path:
-    """The table file the controller would use (argument, environment, shipped default)."""
+def table_path(table: str | Path | None = None, ik: int = 0) -> Path:
+    """The table file a controller would use: the argument, else the environment, else the
+    shipped table of IK family ``ik`` (:data:`FAMILY_TABLES`)."""
     if table is not None:
         return Path(table)
     env = os.environ.get(TABLE_ENV)
-    return Path(env) if env else default
+    return Path(env) if env else FAMILY_TABLES.get(ik, DEFAULT_TABLE)
 
 
 def load_table(path: Path) -> ActionTable:

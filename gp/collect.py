@@ -43,7 +43,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from controller.ankle_pd import DEFAULT_GAINS, AnklePDGains, AnklePDLaw
+from controller.ankle_pd import DEFAULT_GAINS
 from controller.ankle_pd_discrete import DiscreteAnklePDController
 from controller.discrete import DECISION_INTERVAL, DiscreteActionController, ik_family
 from controller.ik import ACTION_LEVELS, ACTIONS
@@ -128,10 +128,9 @@ class PerturbedAnklePDController(DiscreteAnklePDController):
         super().__init__(name)
 
     def on_start(self) -> None:
+        for name, value in self.gains.items():  # the gain parameters the law is built from
+            self.set_value(name, value)
         super().on_start()
-        if self.gains:
-            values = {name: float(self.get_value(name)) for name in asdict(DEFAULT_GAINS)}
-            self.law = AnklePDLaw(AnklePDGains(**{**values, **self.gains}), self.family)
         self.rng = np.random.default_rng(self.seed)
 
     def choose(self, t: float, state: np.ndarray) -> int:

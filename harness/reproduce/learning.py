@@ -205,7 +205,7 @@ def check_run_settings(seed: int, workers: int, out: Path) -> None:
     """The first seed, the process count and the output folder, before any run starts; a
     missing or corrupt HGP table fails here too."""
     from controller.dqn_train import make_preset
-    from controller.hgp import FAMILY_TABLES, load_table, table_path
+    from controller.hgp import load_table, table_path
     from harness.common.outputs import check_writable
 
     if seed < 0:
@@ -215,7 +215,7 @@ def check_run_settings(seed: int, workers: int, out: Path) -> None:
     if out.exists() and not out.is_dir():
         raise ParameterError("{out} {path!r} exists and is not a folder", "out", path=str(out))
     check_writable(out, "out")
-    load_table(table_path(None, FAMILY_TABLES[make_preset("quick").ik]))
+    load_table(table_path(None, make_preset("quick").ik))
 
 
 def fig4b_runs(lambdas: list[float], seeds: int, seed: int = 0) -> list[Run]:
