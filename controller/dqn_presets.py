@@ -24,6 +24,10 @@ class DQNPreset:
     fy: float = 0.0333
     mx: float = 20.0
     my: float = 20.0
+    # With a value, each episode draws its roll and pitch magnitudes independently and
+    # uniformly from [magnitude_min_deg, mx] and [magnitude_min_deg, my] (episode_options);
+    # None: every episode has mx and my
+    magnitude_min_deg: float | None = None
     checkpoint_every: int = 10
     # The magnitudes grow linearly from curriculum_start times (mx, my) at the first episode
     # to their full value after curriculum_episodes (PlatformBalanceEnv); 0: full at once.
@@ -34,13 +38,30 @@ class DQNPreset:
     ik: int = 0
     dqn: DQNConfig = field(default_factory=DQNConfig)
 
+    def __post_init__(self) -> None:
+        low = self.magnitude_min_deg
+        if low is not None and not (math.isfinite(low) and 0.0 <= low <= min(self.mx, self.my)):
+            raise HarnessError(
+                f"magnitude_min_deg = {low!r} must be within [0, {min(self.mx, self.my):g}] "
+                "(the smaller of mx and my)"
+            )
+
+    def magnitudes(self) -> str:
+        """The training magnitudes in words: ``20°`` or ``20–30°`` per axis."""
+        low = self.magnitude_min_deg
+        return "/".join(
+            f"{m:g}°" if low is None or low == m else f"{low:g}–{m:g}°" for m in (self.mx, self.my)
+        )
+
 
 PRESETS: dict[str, DQNPreset] = {
     # One decision per 0.5 s, the shipped HGP table's (hgp-dqn chooses within its sets), up
-    # to 1500 episodes of at most one platform period (30 s) and 20 000 decisions in all; the
-    # magnitudes grow from a quarter to the full 20° over the first 60 episodes. The learner
-    # sees ē and its previous action besides S, its reward measures the CoP error in cm, and
-    # it explores at ε 0.3 → 0.05 inside the sets (docs/decisions.md, "DQN(λ) that balances").
+    # to 1500 episodes of at most one platform period (30 s) and 30 000 decisions in all.
+    # Every episode draws its roll and pitch magnitudes from [20°, 30°], so that one network
+    # balances at both of Table 1's rows, and the curriculum scales them from a quarter to
+    # their full value over the first 60 episodes. The learner sees ē and its previous action
+    # besides S, its reward measures the CoP error in cm, and it explores at ε 0.3 → 0.05
+    # inside the sets (docs/decisions.md, "DQN(λ) that balances" and "Training magnitudes").
     # Its actions drive the level pelvis (ik = 1) and the hybrid chooses within the sets of
     # that family's table, hgp_table_level.npz (docs/decisions.md, "The IK family of the
     # learned controllers": 10.9 mm of CoP error at 20° against 25.2 mm with the parallelogram).
@@ -48,8 +69,11 @@ PRESETS: dict[str, DQNPreset] = {
         name="quick",
         episodes=1500,
         episode_length_s=30.0,
-        max_steps=20_000,
+        max_steps=30_000,
         decision_interval=0.5,
+        mx=30.0,
+        my=30.0,
+        magnitude_min_deg=20.0,
         checkpoint_every=50,
         curriculum_episodes=60,
         curriculum_start=0.25,
@@ -60,7 +84,7 @@ PRESETS: dict[str, DQNPreset] = {
             inputs=("state", "cop_lowpass", "previous_action"),
             epsilon_start=0.3,
             epsilon_end=0.05,
-            epsilon_decay_steps=20_000,
+            epsilon_decay_steps=30_000,
             refresh_every=1_000,
         ),
     ),

@@ -111,6 +111,18 @@ def episode_seed(seed: int, episode: int) -> int:
     return int(np.random.SeedSequence([seed, episode, 0xE9]).generate_state(1)[0])
 
 
+def episode_options(preset: DQNPreset, seed: int) -> dict[str, float] | None:
+    """The scenario settings one episode draws (``reset(options=...)``), from its episode
+    seed: with ``preset.magnitude_min_deg``, its roll and pitch magnitudes, each uniform from
+    [magnitude_min_deg, mx] and [magnitude_min_deg, my] (the environment's curriculum then
+    scales them); None where every episode has the preset's scenario."""
+    low = preset.magnitude_min_deg
+    if low is None:
+        return None
+    m = np.random.default_rng([seed, 7]).uniform(low, (preset.mx, preset.my))
+    return {"mx": round(float(m[0]), 3), "my": round(float(m[1]), 3)}
+
+
 # ---- the weights artifact -----------------------------------------------------------------------
 def save_weights(
     path: Path, agent: DQNLambda, provenance: dict[str, Any], table_sha256: str | None
@@ -164,6 +176,8 @@ def run_episode(
         "cop_err_filtered_mean_m": stats["cop_err_filtered_mean_m"],
         "epsilon": round(agent.config.epsilon(agent.steps), 6),
         "loss": agent.last_loss,
+        # not a curve column: the manifest counts them (a fall to the learner)
+        "solver_failure": "solver_failure" in info,
     }
 
 
@@ -283,7 +297,9 @@ def _train(
                 log.info("step budget of %d reached after %d episodes", preset.max_steps,
                          episode)  # fmt: skip
                 break
-            row = {"episode": episode, **run_episode(env, agent, episode_seed(seed, episode))}
+            eseed = episode_seed(seed, episode)
+            row = {"episode": episode,
+                   **run_episode(env, agent, eseed, episode_options(preset, eseed))}  # fmt: skip
             row["wall_time_s"] = round(wall_before + time.perf_counter() - wall, 3)
             rows.append(row)
             if progress is not None:
@@ -311,6 +327,7 @@ def _train(
         "refreshes": agent.refreshes,
         "memory": len(agent.memory),
         "successes": int(sum(bool(r["success"]) for r in rows)),
+        "solver_failures": int(sum(bool(r.get("solver_failure")) for r in rows)),
         "wall_time_s": round(total_wall, 2),
         "steps_per_s": round(agent.steps / total_wall, 1) if total_wall > 0 else math.nan,
         "files": {"weights.pt": file_sha256(weights), "curve.csv": file_sha256(out / "curve.csv")},
@@ -352,14 +369,15 @@ def _learning_settings(settings: dict[str, Any]) -> dict[str, Any]:
     named = settings.pop("preset", None) or settings.pop("profile")
     preset = {k: v for k, v in named.items() if k not in ("episodes", "max_steps")}
     preset.setdefault("ik", 0)
+    preset.setdefault("magnitude_min_deg", None)  # before per-episode magnitudes existed
     return {**settings, "preset": preset}
 
 
 def _title(preset: DQNPreset) -> str:
     which = "HGP + DQN(λ)" if preset.dqn.use_hgp else "DQN(λ) alone"
     return (
-        f"{which}, λ = {preset.dqn.lam:g}: {preset.fx:g} Hz / {preset.mx:g}° roll, "
-        f"{preset.fy:g} Hz / {preset.my:g}° pitch"
+        f"{which}, λ = {preset.dqn.lam:g}: {preset.fx:g} / {preset.fy:g} Hz, "
+        f"{preset.magnitudes()} roll/pitch"
     )
 
 
@@ -394,6 +412,7 @@ __all__ = [
     "DQNPreset",
     "DQNTraining",
     "TrainResult",
+    "episode_options",
     "get_preset",
     "make_preset",
     "save_weights",

@@ -57,7 +57,7 @@ class SB3Preset:
 
 
 PRESETS: dict[str, SB3Preset] = {
-    # The decision budget of the shipped DQN(λ) networks (20 000), for a like-for-like row.
+    # 20 000 decisions: the budget the DQN(λ) networks had when the SB3 rows were measured.
     "quick": SB3Preset(name="quick", timesteps=20_000),
     "long": SB3Preset(name="long", timesteps=500_000, checkpoint_every=50_000),
 }

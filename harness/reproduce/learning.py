@@ -11,7 +11,13 @@ train_dqn`) in ``OUT/runs/<method>-lam<λ>-seed<N>/``; a run already there is co
 so an interrupted figure resumes where it stopped. Runs are independent and go to
 ``workers`` processes. ``OUT/<figure>.csv`` holds every episode of every run
 (``label, lam, use_hgp, seed, episode, return, steps, end_time_s, success,
-cop_err_true_mean_m, cop_err_filtered_mean_m``), ``OUT/<figure>.png`` the curves.
+cop_err_true_mean_m, cop_err_filtered_mean_m``), ``OUT/<figure>_tenths.csv`` per curve the
+mean error of the first and the last tenth of training (:func:`tenths`), ``OUT/<figure>.png``
+the curves.
+
+The runs train the quick preset's learner on the paper's scenario of these figures, 0.0333
+Hz and 20° on both axes from the first episode, without the preset's curriculum and
+magnitude draw (:func:`_preset`).
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from controller.dqn_train import CURVE_COLUMNS
@@ -47,19 +54,25 @@ HYBRID, DQN_ALONE, HGP_ONLY = "HGP + DQN(λ)", "DQN(λ) alone", "HGP only"
 
 @dataclass(frozen=True)
 class LearningScale:
-    """Sizes of a learning-curve figure."""
+    """Sizes of a learning-curve figure: a learner's run stops after ``episodes`` episodes or
+    ``max_steps`` decisions, whichever comes first (None: no budget beyond the episodes);
+    HGP only runs ``episodes`` episodes."""
 
     seeds: int
     episodes: int
     episode_length_s: float
+    max_steps: int | None = None
 
 
 SCALES: dict[str, LearningScale] = {
-    # Minutes on 2 cores: early episodes end at a fall within about a second.
-    "quick": LearningScale(seeds=5, episodes=40, episode_length_s=30.0),
+    # About 25 minutes per figure on 2 cores: the hybrid spends its 10 000 decisions in
+    # about 190 episodes, DQN(λ) alone its 200 episodes in about 3000 decisions.
+    "quick": LearningScale(seeds=5, episodes=200, episode_length_s=30.0, max_steps=10_000),
     # The paper: 40 trials of 322 episodes of up to 20 000 steps (Fig. 4b, 5c).
     "paper": LearningScale(seeds=40, episodes=322, episode_length_s=200.0),
 }
+# The paper's scenario of Figs. 4b and 5c, from the first episode on (Section 4.2)
+FIGURE_FREQUENCY_HZ, FIGURE_MAGNITUDE_DEG = 0.0333, 20.0
 
 
 @dataclass(frozen=True)
@@ -80,13 +93,25 @@ class Run:
 
 
 def _preset(run: Run, scale: LearningScale) -> Any:
+    """The quick preset's learner on the paper's scenario: every episode at 0.0333 Hz and
+    20° on both axes, without the preset's curriculum and magnitude draw (which would make
+    the first and the last episodes' errors incomparable), ε decaying over the run's
+    budget as in the preset's own run (docs/decisions.md, "Learning curves")."""
     from controller.dqn_train import make_preset
 
     preset = make_preset("quick", lam=run.lam, use_hgp=run.use_hgp, episodes=scale.episodes)
+    budget = scale.max_steps or scale.episodes * math.ceil(scale.episode_length_s / 0.01)
     return replace(
         preset,
         episode_length_s=scale.episode_length_s,
-        max_steps=scale.episodes * math.ceil(scale.episode_length_s / 0.01),
+        max_steps=budget,
+        fx=FIGURE_FREQUENCY_HZ,
+        fy=FIGURE_FREQUENCY_HZ,
+        mx=FIGURE_MAGNITUDE_DEG,
+        my=FIGURE_MAGNITUDE_DEG,
+        magnitude_min_deg=None,
+        curriculum_episodes=0,
+        dqn=replace(preset.dqn, epsilon_decay_steps=budget),
     )
 
 
@@ -98,7 +123,8 @@ def run_one(run: Run, scale: LearningScale, root: Path) -> pd.DataFrame:
         from controller.dqn_train import train_dqn
 
         done = out / "manifest.json"
-        if done.is_file() and json.loads(done.read_text())["episodes_run"] >= scale.episodes:
+        made = json.loads(done.read_text()) if done.is_file() else None
+        if made and (made["episodes_run"] >= preset.episodes or made["steps"] >= preset.max_steps):
             curve = pd.read_csv(out / "curve.csv")
         else:
             curve = train_dqn(preset, run.seed, out, resume=(out / "checkpoint.pt").is_file()).curve
@@ -169,6 +195,7 @@ def run_figure(name: str, runs: list[Run], scale: LearningScale, out: Path, work
         parts = [run_one(r, scale, out) for r in runs]
     table = pd.concat(parts, ignore_index=True)
     write_csv_atomic(table, out / f"{name}.csv")
+    write_csv_atomic(tenths(table), out / f"{name}_tenths.csv")
     what = "Fig. 4b: HGP + DQN(λ) for several λ" if name == "fig4b" else "Fig. 5c: methods"
     title = (
         f"{what}; {len(set(r.seed for r in runs))} seeds, episodes of up to "
@@ -181,6 +208,34 @@ def run_figure(name: str, runs: list[Run], scale: LearningScale, out: Path, work
         out / "manifest.json",
     )
     return out / f"{name}.csv"
+
+
+def tenths(table: pd.DataFrame) -> pd.DataFrame:
+    """Whether each curve learned: per curve (label), the mean true CoP error of the first
+    and of the last tenth of each run's episodes (at least one episode each), averaged over
+    the runs (seeds); columns ``label, runs, episodes_mean, first_tenth_err_m,
+    last_tenth_err_m, last_over_first``."""
+    rows = []
+    for label, curve in table.groupby("label", sort=False):
+        first, last, episodes = [], [], []
+        for _, run in curve.groupby("seed"):
+            err = run.sort_values("episode")["cop_err_true_mean_m"].to_numpy()
+            k = max(1, len(err) // 10)
+            first.append(err[:k].mean())
+            last.append(err[-k:].mean())
+            episodes.append(len(err))
+        a, b = float(np.mean(first)), float(np.mean(last))
+        rows.append(
+            {
+                "label": label,
+                "runs": len(first),
+                "episodes_mean": float(np.mean(episodes)),
+                "first_tenth_err_m": a,
+                "last_tenth_err_m": b,
+                "last_over_first": b / a if a > 0 else math.nan,
+            }
+        )
+    return pd.DataFrame(rows)
 
 
 def _pin_worker(cpus: Any) -> None:
@@ -256,4 +311,5 @@ __all__ = [
     "fig5_runs",
     "learning_sizes",
     "run_figure",
+    "tenths",
 ]

@@ -265,9 +265,14 @@ class PlatformBalanceEnv(gym.Env[np.ndarray, Action]):
         self._next_decision += self.decision_steps
         ended = self.master.advance(self._next_decision, self._stage)
         state = self._state()
-        fallen = False
+        fallen = solver_fall = False
         if ended is not None:
-            if not ended.ok:
+            # The plant calls a solver failure a fall ("fall_cause" 4): Newton diverges only
+            # in postures at the joints' end stops, where the robot is lost (docs/decisions.md,
+            # "A solver failure in training"). It ends the episode as a fall; any other
+            # failure of a component is an error.
+            solver_fall = self._solver_failure(ended)
+            if not ended.ok and not solver_fall:
                 self._finish(ended)
                 raise HarnessError(f"trial failed: {ended.reason}: {ended.message}")
             fallen = bool(self.trial.plant.get_value("fallen"))
@@ -282,6 +287,8 @@ class PlatformBalanceEnv(gym.Env[np.ndarray, Action]):
         self._decisions += 1
         time_s = self.master.start + self.master.position[0] * self.master.step
         info: dict[str, Any] = {"time_s": time_s, "state": state, **self._extra(state)}
+        if solver_fall:
+            info["solver_failure"] = ended.message if ended is not None else ""
         if ended is not None:
             time_s = info["time_s"] = float(ended.time)
             info["episode_stats"] = self._episode_stats(time_s, fallen)
@@ -324,6 +331,15 @@ class PlatformBalanceEnv(gym.Env[np.ndarray, Action]):
         if self.observation_kind == "scaled":
             return scale_state(state, self._cop_desired)
         return state.astype(np.float32)
+
+    def _solver_failure(self, ended: RunResult) -> bool:
+        from harness.robot.plant import SOLVER_FAILURE
+
+        return (
+            not ended.ok
+            and ended.failed_component == self.trial.plant.name
+            and int(self.trial.plant.get_value("fall_cause")) == SOLVER_FAILURE
+        )
 
     def _episode_stats(self, end_time: float, fallen: bool) -> dict[str, float | int | bool]:
         """The row of ``harness train``'s learning curve (curve.csv) for this episode."""

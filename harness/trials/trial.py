@@ -83,7 +83,8 @@ def split_controller(controller: str) -> tuple[str, dict[str, float]]:
             parameters[key.strip()] = float(value)
         except ValueError:
             raise HarnessError(
-                f"controller {controller!r}: parameter {item!r} is not NAME=NUMBER"
+                f"controller {controller!r}: parameter {item!r} is not NAME=NUMBER "
+                "(several are separated by ';')"
             ) from None
     return name.strip(), parameters
 

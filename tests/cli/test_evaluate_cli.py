@@ -66,6 +66,7 @@ def _profile(tmp_path, text):
     ("args", "fragment"),
     [
         (["--controller", "nope"], "unknown controller 'nope'"),
+        (["--controller", "ankle-pd[ik=1,ki_roll=4]"], "separated by ';'"),
         (["--fx", "-0.1"], "fx = -0.1"),
         (["--fy", "nan"], "fy = nan"),
         (["--fx", "abc"], "--fx = 'abc'"),

@@ -15,7 +15,13 @@ from cli_helpers import assert_one_line_error, run_harness
 
 from controller.dqn import PRETRAINED, DQNController, HGPDQNController
 from controller.dqn_observation import observation
-from controller.dqn_train import CURVE_COLUMNS, make_preset, train_dqn
+from controller.dqn_train import (
+    CURVE_COLUMNS,
+    episode_options,
+    episode_seed,
+    make_preset,
+    train_dqn,
+)
 from harness.common.errors import HarnessError
 from harness.common.io import file_sha256
 
@@ -56,6 +62,37 @@ def test_training_writes_curve_checkpoint_weights_and_manifest(straight):
     assert m["table_sha256"] == file_sha256(PRETRAINED / "hgp_table_level.npz")  # quick's ik
     payload = torch.load(out / "weights.pt", weights_only=True)
     assert json.loads(payload["config"])["lam"] == 0.6
+
+
+def test_each_episode_draws_its_magnitudes_uniformly_from_the_presets_range():
+    p = make_preset("quick")
+    assert (p.magnitude_min_deg, p.mx, p.my) == (20.0, 30.0, 30.0)
+    draws = [episode_options(p, episode_seed(0, e)) for e in range(400)]
+    assert draws == [episode_options(p, episode_seed(0, e)) for e in range(400)]  # seeded
+    mx, my = (np.array([d[k] for d in draws]) for k in ("mx", "my"))
+    assert mx.min() >= 20.0 and mx.max() <= 30.0 and my.min() >= 20.0 and my.max() <= 30.0
+    # uniform on [20, 30]: mean 25, standard deviation 10 / sqrt(12) = 2.89; axes independent
+    for m in (mx, my):
+        assert abs(m.mean() - 25.0) < 0.5 and abs(m.std() - 2.89) < 0.3
+    assert abs(np.corrcoef(mx, my)[0, 1]) < 0.15
+    assert episode_options(replace(p, magnitude_min_deg=None), 5) is None
+    with pytest.raises(HarnessError, match=r"magnitude_min_deg = 31.0 must be within \[0, 30\]"):
+        replace(p, magnitude_min_deg=31.0)
+
+
+def test_the_environment_scales_an_episodes_drawn_magnitudes_by_the_curriculum():
+    from harness.trials.envs import PlatformBalanceEnv
+
+    p = make_preset("quick")
+    env = PlatformBalanceEnv(mx=p.mx, my=p.my, duration=1.0, decision_interval=0.5, ik=1,
+                             curriculum_episodes=60, curriculum_start=0.25)  # fmt: skip
+    try:
+        options = episode_options(p, episode_seed(0, 0))
+        env.reset(seed=1, options=options)  # the first episode: a quarter of the draw
+        assert env.scenario.mx == pytest.approx(0.25 * options["mx"])
+        assert env.scenario.my == pytest.approx(0.25 * options["my"])
+    finally:
+        env.close()
 
 
 def test_resume_continues_exactly_where_it_stopped(straight, tmp_path: Path):

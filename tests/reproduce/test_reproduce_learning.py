@@ -9,7 +9,15 @@ import pandas as pd
 import pytest
 from cli_helpers import assert_one_line_error, run_harness
 
-from harness.reproduce.learning import COLUMNS, DQN_ALONE, HGP_ONLY, HYBRID
+from harness.reproduce.learning import (
+    COLUMNS,
+    DQN_ALONE,
+    FIGURE_FREQUENCY_HZ,
+    FIGURE_MAGNITUDE_DEG,
+    HGP_ONLY,
+    HYBRID,
+    tenths,
+)
 
 TINY = ["--seeds", "2", "--episodes", "2", "--workers", "2"]
 
@@ -45,17 +53,47 @@ def test_fig5_rows_are_the_training_runs_own_curves(fig5: Path):
 
 
 def test_hgp_only_rows_are_plain_trials_of_the_hgp_controller(fig5: Path):
-    from controller.dqn_train import episode_seed, make_preset
+    from controller.dqn_train import episode_seed
     from harness.trials.scenario import Scenario
     from harness.trials.trial import run_trial
 
     table = pd.read_csv(fig5 / "fig5.csv")
-    p = make_preset("quick")
     row = table[(table["label"] == HGP_ONLY) & (table["seed"] == 0)].iloc[1]
-    scenario = Scenario(fx=p.fx, fy=p.fy, mx=p.mx, my=p.my, duration=30.0, max_duration=30.0)
+    f, m = FIGURE_FREQUENCY_HZ, FIGURE_MAGNITUDE_DEG
+    scenario = Scenario(fx=f, fy=f, mx=m, my=m, duration=30.0, max_duration=30.0)
     ref = run_trial("hgp-level", scenario, seed=episode_seed(0, 1), timeseries=False).summary
     assert row["end_time_s"] == pytest.approx(ref["end_time_s"])
     assert row["cop_err_true_mean_m"] == pytest.approx(ref["cop_err_true_mean_m"], rel=1e-12)
+
+
+def test_runs_train_on_the_papers_scenario_from_the_first_episode(fig5: Path):
+    import json
+
+    for folder in ("hgp-dqn-lam0.6-seed0", "dqn-lam0.6-seed1"):
+        preset = json.loads((fig5 / "runs" / folder / "manifest.json").read_text())["preset"]
+        assert (preset["fx"], preset["fy"]) == (FIGURE_FREQUENCY_HZ, FIGURE_FREQUENCY_HZ)
+        assert (preset["mx"], preset["my"]) == (FIGURE_MAGNITUDE_DEG, FIGURE_MAGNITUDE_DEG)
+        assert preset["magnitude_min_deg"] is None and preset["curriculum_episodes"] == 0
+        assert preset["ik"] == 1 and preset["dqn"]["epsilon_decay_steps"] == preset["max_steps"]
+
+
+def test_tenths_are_the_first_and_last_tenth_of_each_run_averaged_over_runs(fig5: Path):
+    table = pd.DataFrame(
+        {
+            "label": ["a"] * 30 + ["b"] * 5,
+            "seed": [0] * 20 + [1] * 10 + [0] * 5,
+            "episode": [*range(20), *range(10), *range(5)],
+            "cop_err_true_mean_m": [*np.arange(20.0), *np.arange(10.0, 0.0, -1.0), 1, 2, 3, 4, 5],
+        }
+    )
+    got = tenths(table.sample(frac=1.0, random_state=0)).set_index("label")
+    # a, seed 0: 20 episodes, tenths of 2 (0.5 and 18.5); seed 1: tenths of 1 (10 and 1)
+    assert got.loc["a", "first_tenth_err_m"] == pytest.approx((0.5 + 10) / 2)
+    assert got.loc["a", "last_tenth_err_m"] == pytest.approx((18.5 + 1) / 2)
+    assert got.loc["b", "first_tenth_err_m"] == 1 and got.loc["b", "last_tenth_err_m"] == 5
+    assert got.loc["a", "runs"] == 2 and got.loc["a", "episodes_mean"] == 15
+    written = pd.read_csv(fig5 / "fig5_tenths.csv")
+    assert set(written["label"]) == {HYBRID, DQN_ALONE, HGP_ONLY}
 
 
 def test_rerun_continues_the_runs_instead_of_redoing_them(fig5: Path):

@@ -126,6 +126,39 @@ def test_truncated_at_the_trials_end() -> None:
         env.close()
 
 
+# A DQN(λ)-alone training episode (the quick preset's run, episode 425) whose actions drive
+# the level pelvis into its end stops: Newton stops converging at 10.63 s before any foot tips.
+SOLVER_FAILURE_EPISODE = {
+    "seed": 2112863709,
+    "mx": 21.078,
+    "my": 24.023,
+    "actions": [75, 108, 96, 65, 103, 26, 85, 106, 120, 70, 15, 120, 106, 7, 39, 49, 87, 87, 93,
+                115, 90, 44],
+}  # fmt: skip
+
+
+def test_a_solver_failure_of_the_plant_ends_the_episode_as_a_fall() -> None:
+    e = SOLVER_FAILURE_EPISODE
+    env = PlatformBalanceEnv(mx=e["mx"], my=e["my"], duration=30.0, decision_interval=0.5, ik=1)
+    try:
+        env.reset(seed=e["seed"])
+        for action in e["actions"]:
+            _, reward, terminated, truncated, info = env.step(action)
+            if terminated or truncated:
+                break
+        assert terminated and not truncated and reward == REWARD_FALL
+        assert info["solver_failure"].startswith("plant: solver failure at t = 10.63 s")
+        assert info["time_s"] == pytest.approx(10.63)
+        stats = info["episode_stats"]
+        assert stats["success"] is False and stats["steps"] == len(e["actions"])
+        with pytest.raises(HarnessError, match="after the episode's end"):
+            env.step(0)
+        env.reset(seed=1)  # the next episode starts as usual
+        assert env.step(0)[2] is False
+    finally:
+        env.close()
+
+
 def test_reset_options_scenario_phase_and_curriculum() -> None:
     env = PlatformBalanceEnv(duration=0.2, random_phase=True, curriculum_episodes=4,
                              curriculum_start=0.5)  # fmt: skip
