@@ -55,8 +55,8 @@ HYBRID, DQN_ALONE, HGP_ONLY = "HGP + DQN(λ)", "DQN(λ) alone", "HGP only"
 @dataclass(frozen=True)
 class LearningScale:
     """Sizes of a learning-curve figure: a learner's run stops after ``episodes`` episodes or
-    ``max_steps`` decisions, whichever comes first (None: no budget beyond the episodes);
-    HGP only runs ``episodes`` episodes."""
+    ``max_steps`` decisions, whichever comes first (None: no budget beyond the episodes), and
+    its ε decays over that budget; HGP only runs ``episodes`` episodes."""
 
     seeds: int
     episodes: int
@@ -100,7 +100,10 @@ def _preset(run: Run, scale: LearningScale) -> Any:
     from controller.dqn_train import make_preset
 
     preset = make_preset("quick", lam=run.lam, use_hgp=run.use_hgp, episodes=scale.episodes)
-    budget = scale.max_steps or scale.episodes * math.ceil(scale.episode_length_s / 0.01)
+    # without a budget of its own, the most decisions the episodes can hold, so that ε still
+    # reaches its end value by the last episode
+    most = scale.episodes * math.ceil(scale.episode_length_s / preset.decision_interval - 1e-9)
+    budget = min(scale.max_steps or most, most)
     return replace(
         preset,
         episode_length_s=scale.episode_length_s,

@@ -77,6 +77,16 @@ def test_runs_train_on_the_papers_scenario_from_the_first_episode(fig5: Path):
         assert preset["ik"] == 1 and preset["dqn"]["epsilon_decay_steps"] == preset["max_steps"]
 
 
+def test_epsilon_reaches_its_end_value_within_each_scales_runs():
+    from harness.reproduce.learning import SCALES, Run, _preset
+
+    run = Run(HYBRID, 0.6, True, True, 0)
+    quick, paper = _preset(run, SCALES["quick"]), _preset(run, SCALES["paper"])
+    assert quick.max_steps == quick.dqn.epsilon_decay_steps == 10_000
+    # the paper's 322 episodes of up to 200 s hold at most 322 × 400 decisions of 0.5 s
+    assert paper.max_steps == paper.dqn.epsilon_decay_steps == 322 * 400
+
+
 def test_tenths_are_the_first_and_last_tenth_of_each_run_averaged_over_runs(fig5: Path):
     table = pd.DataFrame(
         {
