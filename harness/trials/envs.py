@@ -269,8 +269,8 @@ class PlatformBalanceEnv(gym.Env[np.ndarray, Action]):
         if ended is not None:
             # The plant calls a solver failure a fall ("fall_cause" 4): Newton diverges only
             # in postures at the joints' end stops, where the robot is lost (docs/decisions.md,
-            # "A solver failure in training"). It ends the episode as a fall; any other
-            # failure of a component is an error.
+            # "A solver failure of the plant ends an episode as a fall"). It ends the episode
+            # as a fall; any other failure of a component is an error.
             solver_fall = self._solver_failure(ended)
             if not ended.ok and not solver_fall:
                 self._finish(ended)
