@@ -8,6 +8,7 @@ from dataclasses import dataclass, field, replace
 
 from controller.discrete import DECISION_INTERVAL
 from controller.dqn_lambda import DQNConfig
+from controller.ik import IKFamily
 from harness.common.errors import HarnessError, ParameterError
 
 
@@ -123,9 +124,13 @@ def make_preset(
     decision interval, the network's inputs, the IK family."""
     preset = name if isinstance(name, DQNPreset) else get_preset(name)
     if ik is not None:
-        if ik not in (0, 1):
+        families = [int(f) for f in IKFamily]
+        if ik not in families:
             raise ParameterError(
-                "{ik} {value!r} is not an IK family; allowed: 0, 1", "ik", value=ik
+                "{ik} {value!r} is not an IK family; allowed: {allowed}",
+                "ik",
+                value=ik,
+                allowed=", ".join(map(str, families)),
             )
         preset = replace(preset, ik=int(ik))
     if decision_interval is not None:

@@ -65,8 +65,8 @@ class LearningScale:
 
 
 SCALES: dict[str, LearningScale] = {
-    # About 25 minutes per figure on 2 cores: the hybrid spends its 10 000 decisions in
-    # about 190 episodes, DQN(λ) alone its 200 episodes in about 3000 decisions.
+    # fig4b took 39 minutes on 2 cores, fig5 11 with fig4b's λ = 0.6 runs (README): the
+    # hybrid's runs hold 5000 to 10 000 decisions, DQN(λ) alone's 200 episodes about 2800.
     "quick": LearningScale(seeds=5, episodes=200, episode_length_s=30.0, max_steps=10_000),
     # The paper: 40 trials of 322 episodes of up to 20 000 steps (Fig. 4b, 5c).
     "paper": LearningScale(seeds=40, episodes=322, episode_length_s=200.0),

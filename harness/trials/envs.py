@@ -287,9 +287,9 @@ class PlatformBalanceEnv(gym.Env[np.ndarray, Action]):
         self._decisions += 1
         time_s = self.master.start + self.master.position[0] * self.master.step
         info: dict[str, Any] = {"time_s": time_s, "state": state, **self._extra(state)}
-        if solver_fall:
-            info["solver_failure"] = ended.message if ended is not None else ""
         if ended is not None:
+            if solver_fall:
+                info["solver_failure"] = ended.message
             time_s = info["time_s"] = float(ended.time)
             info["episode_stats"] = self._episode_stats(time_s, fallen)
             self._finish(ended)
