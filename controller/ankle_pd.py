@@ -55,8 +55,9 @@ from harness.cosim.spec import ports_from_spec
 SIGNS = np.array([1.0, -1.0])
 
 
-def _gain(default: float, unit: str, description: str) -> Any:
-    return field(default=default, metadata={"unit": unit, "description": description})
+def _gain(default: float, unit: str, description: str, **bounds: Any) -> Any:
+    """A gain field; ``bounds`` are its port's ``min`` / ``min_exclusive`` (what it accepts)."""
+    return field(default=default, metadata={"unit": unit, "description": description, **bounds})
 
 
 @dataclass(frozen=True)
@@ -71,9 +72,13 @@ class AnklePDGains:
     kp_roll: float = _gain(0.0, "rad/m", "proportional gain on the lateral CoP error")
     kd_pitch: float = _gain(0.0, "s", "gain on the filtered ankle pitch rate")
     kd_roll: float = _gain(0.0, "s", "gain on the filtered ankle roll rate")
-    error_time_constant: float = _gain(0.25, "s", "time constant T of the CoP error low-pass")
+    error_time_constant: float = _gain(
+        0.25, "s", "time constant T of the CoP error low-pass", min=0.0
+    )
     # well below the servos' 4.16 rad/s, so that the hip and ankle of an axis move together
-    rate_limit: float = _gain(1.0, "rad/s", "largest rate of change of the ankle offset")
+    rate_limit: float = _gain(
+        1.0, "rad/s", "largest rate of change of the ankle offset", min=0.0, min_exclusive=True
+    )
 
 
 DEFAULT_GAINS = AnklePDGains()
@@ -95,6 +100,8 @@ def gain_ports() -> list[PortInfo]:
             start=getattr(DEFAULT_GAINS, f.name),
             unit=f.metadata["unit"],
             description=f"ankle-pd: {f.metadata['description']}",
+            min=f.metadata.get("min"),
+            min_exclusive=f.metadata.get("min_exclusive", False),
         )
         for f in fields(AnklePDGains)
     ]

@@ -57,6 +57,13 @@ runs once per step. The same instance serves many trials (``reset`` between them
 native controller can be exported to an FMI 2.0 FMU (``harness export-fmu``) unchanged. An
 exception raised by ``on_start`` or ``control`` ends that trial with status ``error`` and the
 exception's message; the next trial runs normally.
+
+Parameters: a parameter port says what it accepts (``Port(..., min=, max=, allowed=)``), and
+every command checks the values it was given against that before it writes anything
+(:meth:`~harness.cosim.component.Component.check_parameters`). A controller that refuses
+more in ``on_start`` (a relation between parameters, to the step, to a file it loaded)
+overrides ``check_parameters(values, step)`` too, calls ``super()`` and raises ``ValueError``
+with one line, so that a user meets the refusal before a run instead of as a failed one.
 """
 
 from __future__ import annotations

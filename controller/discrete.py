@@ -36,10 +36,9 @@ import numpy as np
 
 from controller.base import Controller
 from controller.ik import ACTIONS, IK_PORT, AnkleOffset, IKFamily, ik_targets
-from harness.cosim.component import Port, PortInfo
+from harness.cosim.component import Port, PortInfo, Value
 from harness.cosim.spec import ports_from_spec
-
-DECISION_INTERVAL = 0.1  # s, default: see docs/decisions.md, "A decision interval"
+from harness.robot.actions import DECISION_INTERVAL
 
 DECISION_PORTS: tuple[PortInfo, ...] = (
     Port(
@@ -48,6 +47,17 @@ DECISION_PORTS: tuple[PortInfo, ...] = (
         start=DECISION_INTERVAL,
         unit="s",
         description="time between two decisions; the action is spread over it",
+        min=0.0,
+        min_exclusive=True,
+    ),
+    Port(
+        "ramp",
+        "parameter",
+        type="Integer",
+        start=0,
+        description="how a decision's change is spread: 0 a constant rate over the interval, "
+        "1 a rate that ramps from the last decision's over the first half of the interval",
+        allowed=(0, 1),
     ),
     Port(
         "decision",
@@ -81,6 +91,29 @@ def ik_family(value: int) -> IKFamily:
         raise ValueError(f"ik = {value!r} is not an IK family; allowed: {allowed}") from None
 
 
+def spread_change(
+    change: np.ndarray, n: int, rate_before: np.ndarray, ramp: int = 0
+) -> tuple[np.ndarray, np.ndarray]:
+    """How one decision's change [Δq_Ap, Δq_Ar] (rad) is spread over its n servo steps:
+    the change per step ([n, 2], summing to ``change``) and the rate (change per step) at
+    the interval's end, which the next decision's ramp starts from.
+
+    ``ramp`` 0 (the default): the same change every step, a step of the rate at each
+    decision. ``ramp`` 1: the rate moves linearly from ``rate_before`` to its new value over
+    the first half of the interval and holds it, the total still the decision's change:
+    r_j = r_0 + (r_1 − r_0)·w_j, w_j = min(1, (j + 1)/m), m = n/2, so
+    r_1 = r_0 + (change − n·r_0)/Σw. Measured against the step (docs/decisions.md, "The
+    action path at 0.1 s"): it does not cut the CoP's swing and is not the default.
+    """
+    if ramp == 0:
+        rate = change / n
+        return np.tile(rate, (n, 1)), rate
+    m = max(1, n // 2)
+    w = np.minimum(1.0, (np.arange(n) + 1.0) / m)
+    rate = rate_before + (change - n * rate_before) / w.sum()
+    return rate_before + (rate - rate_before) * w[:, None], rate
+
+
 class DiscreteActionController(Controller):
     """Base class: decide every interval among ACTIONS, ramp the change, IK to the targets."""
 
@@ -91,12 +124,21 @@ class DiscreteActionController(Controller):
         self.family = IKFamily.PARALLEL
         self.offset = AnkleOffset(self.family)
         self._decision_vr = self.vr["decision"]
-        self._left = 0  # servo steps left in the current decision's ramp
+        self._left = 0  # servo steps left in the current decision's spread
         self._per_step = np.zeros(2)
+        self._rate = np.zeros(2)
+        self._steps = np.zeros((0, 2))
 
     @property
     def decision_interval(self) -> float:
         return float(self.get_value("decision_interval"))
+
+    def check_parameters(self, values: Mapping[str, Value], step: float | None) -> None:
+        """The ports' own checks, and a decision interval of whole communication steps (when
+        the step is known): refused before a run instead of at its first decision."""
+        super().check_parameters(values, step)
+        if step is not None:
+            decision_steps(float(self.parameter("decision_interval", values)), step)
 
     def on_start(self) -> None:
         # A bad value ends the trial with its message: here if it is not a positive number,
@@ -108,6 +150,9 @@ class DiscreteActionController(Controller):
         self.offset = AnkleOffset(self.family)
         self._left = 0
         self._per_step[:] = 0.0
+        self._ramp = int(self.get_value("ramp"))
+        self._rate = np.zeros(2)  # change per step at the end of the last decision's spread
+        self._steps = np.zeros((0, 2))  # the current decision's change per servo step
 
     def control(self, t: float, state: np.ndarray) -> Mapping[str, float]:
         h = self.step
@@ -116,9 +161,12 @@ class DiscreteActionController(Controller):
             n = decision_steps(self.decision_interval, h)
             pitch, roll = self.change(t, state)
             self.set_action(float(pitch), float(roll))
-            self._per_step[0], self._per_step[1] = pitch / n, roll / n
+            self._steps, self._rate = spread_change(
+                np.array([pitch, roll], dtype=float), n, self._rate, self._ramp
+            )
             self._left = n
         self.values[self._decision_vr] = decided
+        self._per_step = self._steps[len(self._steps) - self._left]
         self._left -= 1
         o_p, o_r = self.offset.advance(self._per_step, h)
         return ik_targets(o_p, o_r, self.family)

@@ -40,6 +40,7 @@ from controller.dqn_train import WEIGHTS_FORMAT, WEIGHTS_VERSION
 from controller.hgp import HGP_DECISION_INTERVAL, check_made_with, with_defaults
 from harness.common.errors import HarnessError
 from harness.common.io import file_sha256
+from harness.cosim.component import Value
 
 PRETRAINED = Path(__file__).resolve().parent / "pretrained"
 # The IK family of the shipped weights (both drive the level pelvis: docs/decisions.md, "The
@@ -138,7 +139,7 @@ class _GreedyQController(DiscreteActionController):
                     f"HGP table {str(path)!r} is not the one the weights "
                     f"{str(self.weights_file)!r} were trained with"
                 )
-        self.sets = ActionSets(hgp_table)
+        self.sets = ActionSets(hgp_table, self.config.neighbourhood)
         self.tracker = ObservationTracker()
 
     def on_start(self) -> None:
@@ -149,6 +150,16 @@ class _GreedyQController(DiscreteActionController):
         )  # fmt: skip
         self.tracker.reset()
         self._desired = self.cop_desired  # a parameter: fixed for the trial
+
+    def check_parameters(self, values: Mapping[str, Value], step: float | None) -> None:
+        """The discrete-action checks, and the weights' decision interval and IK family:
+        refused before a run, as ``on_start`` would refuse them."""
+        super().check_parameters(values, step)
+        check_made_with(
+            f"the weights {str(self.weights_file)!r}",
+            float(self.parameter("decision_interval", values)), self.trained_interval,
+            int(self.parameter("ik", values)), self.trained_ik,
+        )  # fmt: skip
 
     def control(self, t: float, state: np.ndarray) -> Mapping[str, float]:
         self.tracker.advance(state, self.cop_valid, self._desired, self.step)

@@ -7,7 +7,8 @@ nearest grid state, or all 121 actions for "DQN(λ) alone"), and the agent that 
 together as Algorithm 2 does:
 
 * every decision (:mod:`controller.discrete`), ε-greedy within the action set of the
-  current state;
+  current state (:mod:`controller.action_sets`; optionally joined with the previous action's
+  neighbours, :attr:`DQNConfig.neighbourhood`);
 * the transition (S_t, a_t, r_{t+1}, S_{t+1}) goes to the temporary table T;
 * when S_{t+1} enters the stable region, or the episode ends, the λ-returns of T are
   computed back to front with the current network and T moves into D;
@@ -35,6 +36,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from controller.action_sets import ActionSets
 from controller.dqn_observation import (
     INPUTS,
     OBSERVATION,
@@ -42,9 +44,8 @@ from controller.dqn_observation import (
     as_observation,
     input_columns,
 )
-from controller.ik import ACTIONS
-from gp.state import state_space
 from harness.common.errors import HarnessError
+from harness.robot.actions import ACTIONS
 from harness.trials.reward import PSI, REWARD_FALL, REWARD_STABLE, rewards
 from harness.trials.reward import in_stable_region as stable_region
 
@@ -84,6 +85,11 @@ class DQNConfig:
     # Which parts of X (OBSERVATION) the Q-network reads: "state" (S, the paper's input),
     # "cop_lowpass" (ē), "previous_action" (a_prev).
     inputs: tuple[str, ...] = ("state",)
+    # Which actions a decision may choose besides the table's (or all): "" nothing more;
+    # "previous": only the previous action and its neighbours (±1 level per axis), joined
+    # with the table's set where there is one (docs/decisions.md, "Sets around the previous
+    # action").
+    neighbourhood: str = ""
 
     def __post_init__(self) -> None:
         checks = {
@@ -104,6 +110,8 @@ class DQNConfig:
                 raise HarnessError(f"{name} = {value!r} must be {allowed}")
         if not self.hidden or min(self.hidden) < 1:
             raise HarnessError(f"hidden = {self.hidden!r} needs at least one layer of >= 1 units")
+        if self.neighbourhood not in ("", "previous"):
+            raise HarnessError(f"neighbourhood = {self.neighbourhood!r} must be '' or 'previous'")
         unknown = [name for name in self.inputs if name not in INPUTS]
         if not self.inputs or unknown or len(set(self.inputs)) != len(self.inputs):
             raise HarnessError(
@@ -206,37 +214,9 @@ class QNetwork(nn.Module):
         return self.q_scale * self.body((x - self.center) / self.scale)
 
 
-# ---- action sets: the HGP's reduced set of the nearest grid state, or everything -------------
-class ActionSets:
-    """Per state, which of the 121 actions DQN(λ) may choose (a boolean mask per set)."""
-
-    def __init__(self, table: ActionTable | None) -> None:
-        self.table = table
-        self.space = "all" if table is None else state_space(table.state_names)
-        if table is None:
-            self.masks = torch.ones((1, N_ACTIONS), dtype=torch.bool)
-            self.members = [np.arange(N_ACTIONS)]
-        else:
-            masks = torch.zeros((table.n_states, N_ACTIONS), dtype=torch.bool)
-            self.members = [table.reduced_set(i).astype(np.int64) for i in range(table.n_states)]
-            for i, m in enumerate(self.members):
-                masks[i, torch.from_numpy(m)] = True
-            self.masks = masks
-        self.member_tensors = [torch.from_numpy(m) for m in self.members]
-
-    def index(self, x: np.ndarray) -> int:
-        """Which set applies to X: the nearest grid state of the table's state, read from X
-        (``paper``: [q_Ap, q̇_Ap, q_Ar, q̇_Ar]; ``cop``: [ē_x, q_Ap, ē_y, q_Ar])."""
-        if self.table is None:
-            return 0
-        if self.space == "paper":
-            return self.table.nearest_state(x[2:6])
-        return self.table.nearest_state(np.array([x[6], x[2], x[7], x[4]]))
-
-
 def greedy_action(q: QNetwork, sets: ActionSets, state: np.ndarray, set_index: int) -> int:
     """argmax of Q(S, a) over the actions of set ``set_index`` (ties: the first listed)."""
-    members = sets.member_tensors[set_index]
+    members = torch.from_numpy(sets.members_of(set_index))
     with torch.inference_mode():
         values = q(torch.from_numpy(np.asarray(state, dtype=np.float32))[None])[0]
         return int(members[int(torch.argmax(values[members]))])
@@ -314,7 +294,7 @@ class DQNLambda:
             raise HarnessError("DQN(λ) with the HGP needs a reduced action table")
         self.config = config
         self.cop_desired = (float(cop_desired[0]), float(cop_desired[1]))
-        self.sets = ActionSets(table if config.use_hgp else None)
+        self.sets = ActionSets(table if config.use_hgp else None, config.neighbourhood)
         torch.manual_seed(seed)
         self.q = QNetwork(config.hidden, self.cop_desired, config.q_scale, config.inputs)
         self.optimizer = torch.optim.Adam(self.q.parameters(), lr=config.learning_rate)
@@ -344,7 +324,7 @@ class DQNLambda:
             self._record(state, set_index, reward(state, self.cop_desired, self.config), False)
             if in_stable_region(state, self.cop_desired):
                 self._flush()
-        members = self.sets.members[set_index]
+        members = self.sets.members_of(set_index)
         if self.rng.random() < self.config.epsilon(self.steps):
             action = int(members[self.rng.integers(len(members))])
         else:
@@ -395,7 +375,7 @@ class DQNLambda:
         with torch.inference_mode():
             for lo in range(0, len(next_state), 8192):  # bounded memory on a full D
                 q = self.q(torch.from_numpy(next_state[lo : lo + 8192]))
-                masks = self.sets.masks[torch.from_numpy(next_set[lo : lo + 8192])]
+                masks = self.sets.mask(torch.from_numpy(next_set[lo : lo + 8192]))
                 out[lo : lo + 8192] = masked_max(q, masks).double().numpy()
         return out
 

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field, replace
 from controller.discrete import DECISION_INTERVAL
 from controller.dqn_lambda import DQNConfig
 from controller.ik import IKFamily
+from harness.common.bounds import MAX_DECISIONS, MAX_EPISODES, check_count
 from harness.common.errors import HarnessError, ParameterError
 
 
@@ -29,6 +30,9 @@ class DQNPreset:
     # uniformly from [magnitude_min_deg, mx] and [magnitude_min_deg, my] (episode_options);
     # None: every episode has mx and my
     magnitude_min_deg: float | None = None
+    # With a value, each episode also draws its roll and pitch frequencies independently and
+    # uniformly from [0, frequency_max_hz] (episode_options); None: every episode has fx, fy
+    frequency_max_hz: float | None = None
     checkpoint_every: int = 10
     # The magnitudes grow linearly from curriculum_start times (mx, my) at the first episode
     # to their full value after curriculum_episodes (PlatformBalanceEnv); 0: full at once.
@@ -144,9 +148,12 @@ def make_preset(
     dqn = replace(preset.dqn, use_hgp=use_hgp, lam=preset.dqn.lam if lam is None else lam)
     if inputs is not None:
         dqn = replace(dqn, inputs=tuple(inputs))
-    for name, value in (("episodes", episodes), ("max_steps", max_steps)):
-        if value is not None and value < 1:
-            raise ParameterError("{" + name + "} {value!r} must be >= 1", name, value=value)
+    for name, value, top in (
+        ("episodes", episodes, MAX_EPISODES),
+        ("max_steps", max_steps, MAX_DECISIONS),
+    ):
+        if value is not None:
+            check_count(value, name, top)
     if episodes is not None:
         preset = replace(preset, episodes=episodes)
     if max_steps is not None:

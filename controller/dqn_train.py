@@ -40,6 +40,7 @@ import torch
 from controller.dqn_lambda import DQNLambda
 from controller.dqn_observation import observation
 from controller.dqn_presets import PRESETS, DQNPreset, get_preset, make_preset
+from harness.common.bounds import check_seed
 from harness.common.errors import HarnessError, ParameterError
 from harness.common.io import file_sha256, write_csv_atomic, write_json_atomic
 
@@ -115,12 +116,17 @@ def episode_options(preset: DQNPreset, seed: int) -> dict[str, float] | None:
     """The scenario settings one episode draws (``reset(options=...)``), from its episode
     seed: with ``preset.magnitude_min_deg``, its roll and pitch magnitudes, each uniform from
     [magnitude_min_deg, mx] and [magnitude_min_deg, my] (the environment's curriculum then
-    scales them); None where every episode has the preset's scenario."""
+    scales them), and with ``preset.frequency_max_hz`` its roll and pitch frequencies, each
+    uniform from [0, frequency_max_hz]; None where every episode has the preset's scenario."""
     low = preset.magnitude_min_deg
-    if low is None:
-        return None
-    m = np.random.default_rng([seed, 7]).uniform(low, (preset.mx, preset.my))
-    return {"mx": round(float(m[0]), 3), "my": round(float(m[1]), 3)}
+    options: dict[str, float] = {}
+    if low is not None:
+        m = np.random.default_rng([seed, 7]).uniform(low, (preset.mx, preset.my))
+        options.update(mx=round(float(m[0]), 3), my=round(float(m[1]), 3))
+    if preset.frequency_max_hz is not None:
+        f = np.random.default_rng([seed, 8]).uniform(0.0, preset.frequency_max_hz, 2)
+        options.update(fx=round(float(f[0]), 4), fy=round(float(f[1]), 4))
+    return options or None
 
 
 # ---- the weights artifact -----------------------------------------------------------------------
@@ -215,8 +221,7 @@ def train_dqn(
     progress: Callable[[int, int], None] | None = None,
 ) -> TrainResult:
     """Run (or continue) a training run; every artifact is written into ``out``."""
-    if seed < 0:
-        raise ParameterError("{seed} {value!r} must be >= 0", "seed", value=seed)
+    check_seed(seed)
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise ParameterError("{out} {path!r} exists and is not a folder", "out", path=str(out))
@@ -370,6 +375,9 @@ def _learning_settings(settings: dict[str, Any]) -> dict[str, Any]:
     preset = {k: v for k, v in named.items() if k not in ("episodes", "max_steps")}
     preset.setdefault("ik", 0)
     preset.setdefault("magnitude_min_deg", None)  # before per-episode magnitudes existed
+    preset.setdefault("frequency_max_hz", None)  # before per-episode frequencies existed
+    if isinstance(preset.get("dqn"), dict):  # before sets around the previous action existed
+        preset["dqn"] = {"neighbourhood": "", **preset["dqn"]}
     return {**settings, "preset": preset}
 
 

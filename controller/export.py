@@ -19,17 +19,19 @@ Building, patching, validating and writing the FMU is the co-simulation core's
 
 from __future__ import annotations
 
+import hashlib
 import importlib
 import os
 import re
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from harness.common.errors import HarnessError
+from harness.cosim.component import Component, check_component_parameters
 from harness.cosim.export import export_component_fmu, harness_version
 from harness.cosim.spec import check_ports
 
-__all__ = ["export_controller_fmu", "resolve_controller"]
+__all__ = ["export_controller_fmu", "exported_controller", "resolve_controller"]
 
 _SLAVE_TEMPLATE = '''\
 """FMI 2.0 co-simulation slave of the controller {spec!r}.
@@ -45,7 +47,7 @@ from pythonfmu import Fmi2Slave
 
 try:
     from harness.cosim.export import ComponentAdapter
-    from controller.export import resolve_controller
+    from controller.export import exported_controller
 except ImportError as error:  # the Python that loads this FMU lacks the project
     ComponentAdapter = None
     MISSING = (
@@ -66,7 +68,7 @@ class {class_name}(Fmi2Slave):
             # stderr tells a host that did not why fmi2Instantiate failed.
             print(f"{class_name}: fmi2Instantiate failed: {{MISSING}}", file=sys.stderr)
             raise ImportError(MISSING)
-        self.adapter = ComponentAdapter(self, resolve_controller({spec!r})())
+        self.adapter = ComponentAdapter(self, exported_controller({spec!r}, {starts!r}))
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         self.adapter.setup_experiment(start_time, stop_time)
@@ -129,6 +131,15 @@ def resolve_controller(spec: str) -> type:
     return cls
 
 
+def exported_controller(spec: str, starts: Mapping[str, float]) -> Component:
+    """A new controller ``spec`` (as :func:`resolve_controller` finds it) whose parameters
+    ``starts`` have these start values: the controller inside an FMU exported with
+    ``NAME[key=value;...]``, as its modelDescription declares it."""
+    controller = resolve_controller(spec)()
+    controller.set_starts(starts)
+    return controller
+
+
 def _identifier(spec: str) -> str:
     tail = spec.rsplit(":", 1)[-1] if ":" in spec else spec
     ident = re.sub(r"\W", "_", tail).strip("_") or "controller"
@@ -145,18 +156,27 @@ def export_controller_fmu(
     """Build an FMI 2.0 co-simulation FMU of a controller; return the FMU's path.
 
     ``controller_name``: a registered controller (see ``controller.registry.available``) or
-    ``package.module:Class``. ``out``: the ``.fmu`` file to write, or a folder (then
-    ``<folder>/<name>.fmu``). ``project_files``: Python files or packages to ship inside the
-    FMU (its ``resources`` folder is on ``sys.path`` at run time), for a controller that is
-    not installed. The FMU is written atomically and passes :func:`fmpy.validate_fmu`.
-    ``overwrite=False`` refuses an existing file before anything is built (the CLI's default).
+    ``package.module:Class``, with parameters in brackets if any (``ankle-pd[ki_pitch=5]``):
+    checked as every command checks them (:func:`harness.trials.trial.check_controller`,
+    the step left to the host), they become the FMU's start values of those parameters, in
+    its modelDescription and in the controller it runs. ``out``: the ``.fmu`` file to write,
+    or a folder (then ``<folder>/<name>.fmu``). ``project_files``: Python files or packages
+    to ship inside the FMU (its ``resources`` folder is on ``sys.path`` at run time), for a
+    controller that is not installed. The FMU is written atomically and passes
+    :func:`fmpy.validate_fmu`. ``overwrite=False`` refuses an existing file before anything
+    is built (the CLI's default).
     """
-    cls = resolve_controller(controller_name)
+    from harness.trials.trial import split_controller
+
+    spec, starts = split_controller(controller_name)
+    cls = resolve_controller(spec)
     try:
         native = cls()
     except Exception as e:
         raise HarnessError(f"controller {controller_name!r} cannot be created ({e})") from None
     check_ports(controller_name, {p.name: p for p in native.port_list}, "controller")
+    check_component_parameters(native, starts, None, f"controller {controller_name!r}")
+    native.set_starts(starts)
 
     ident = _identifier(controller_name)
     out = Path(out)
@@ -169,9 +189,12 @@ def export_controller_fmu(
         if not Path(f).exists():
             raise HarnessError(f"project file {f} does not exist")
 
-    # The module name inside the FMU must be unique per controller: FMUs loaded into one
-    # process share sys.modules, and the loader imports the slave module by name.
+    # The module name inside the FMU must be unique per controller and start values: FMUs
+    # loaded into one process share sys.modules, and the loader imports the slave module by
+    # name (one of other starts would run in its place).
     module = f"nao_controller_{ident}"
+    if starts:
+        module += "_" + hashlib.sha256(repr(sorted(starts.items())).encode()).hexdigest()[:8]
     class_name = f"NaoController_{ident}"
     description = (getattr(cls, "description", "") or f"controller {controller_name}").strip()
     ver = harness_version()
@@ -183,7 +206,7 @@ def export_controller_fmu(
         kind="controller",
         module=module,
         slave_script=_SLAVE_TEMPLATE.format(
-            spec=controller_name, version=ver, class_name=class_name, description=description
+            spec=spec, starts=starts, version=ver, class_name=class_name, description=description
         ),
         project_files=[Path(f) for f in project_files],
         extra_files={

@@ -32,7 +32,7 @@ import numpy as np
 from controller.discrete import DiscreteActionController
 from controller.ik import ACTIONS
 from harness.common.errors import HarnessError
-from harness.cosim.component import PortInfo
+from harness.cosim.component import PortInfo, Value
 
 if TYPE_CHECKING:
     from gp.table import ActionTable
@@ -135,6 +135,16 @@ class HGPController(DiscreteActionController):
         )  # fmt: skip
         self.reader.reset()
         self._desired = self.cop_desired  # a parameter: fixed for the trial
+
+    def check_parameters(self, values: Mapping[str, Value], step: float | None) -> None:
+        """The discrete-action checks, and the table's decision interval and IK family:
+        refused before a run, as ``on_start`` would refuse them."""
+        super().check_parameters(values, step)
+        check_made_with(
+            f"the HGP table {str(self.table_file)!r}",
+            float(self.parameter("decision_interval", values)), self.table.decision_interval,
+            int(self.parameter("ik", values)), self.table.ik,
+        )  # fmt: skip
 
     def control(self, t: float, state: np.ndarray) -> Mapping[str, float]:
         self.reader.advance(state, self.cop_valid, self._desired, self.step)

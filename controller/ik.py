@@ -27,35 +27,27 @@ within both the NAO tables and the URDF the plant is built from (:data:`LIMITS`)
 
 from __future__ import annotations
 
-from enum import IntEnum
 from functools import cache
 
 import numpy as np
 
 from harness.cosim.component import Port
+
+# The action space is defined below controller/ and gp/ (both import it); named here too,
+# where the IK that its offsets drive lives.
+from harness.robot.actions import (  # noqa: F401
+    ACTION_LEVELS,
+    ACTION_LIMIT,
+    ACTIONS,
+    NO_CHANGE,
+    SMALL_ACTIONS,
+    IKFamily,
+)
 from harness.robot.nao import STANDING_POSTURE
 from harness.robot.urdf import target_limits
 
-ACTION_LIMIT = 0.1  # rad, largest |Δq| of an action (paper: 11 levels in [-0.1, 0.1])
-ACTION_LEVELS = np.linspace(-ACTION_LIMIT, ACTION_LIMIT, 11)
-# The 121 discrete actions as (Δq_Ap, Δq_Ar) pairs, pitch-major: index = 11 * i_pitch + i_roll.
-ACTIONS = np.array([(p, r) for p in ACTION_LEVELS for r in ACTION_LEVELS])
-NO_CHANGE = int(np.flatnonzero((ACTIONS == 0.0).all(axis=1))[0])
-# the no-change action and the smallest change (one level) on each axis alone
-SMALL_ACTIONS: tuple[int, ...] = (
-    NO_CHANGE,
-    NO_CHANGE - len(ACTION_LEVELS),  # pitch −1 level
-    NO_CHANGE + len(ACTION_LEVELS),  # pitch +1 level
-    NO_CHANGE - 1,  # roll −1 level
-    NO_CHANGE + 1,  # roll +1 level
-)
 BRAKE_TIME = 0.1  # s, time constant of the approach to an offset limit (AnkleOffset.advance)
 BRAKE_ZONE = 0.1  # rad from a limit where the brake acts
-
-
-class IKFamily(IntEnum):
-    PARALLEL = 0
-    LEVEL = 1
 
 
 IK_PORT = Port(
@@ -64,6 +56,7 @@ IK_PORT = Port(
     type="Integer",
     start=int(IKFamily.PARALLEL),
     description="IK family of the ankle offset: 0 parallelogram (knees fixed), 1 level pelvis",
+    allowed=tuple(int(f) for f in IKFamily),
 )
 
 

@@ -15,6 +15,7 @@ you made or trust.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from functools import cache
 from pathlib import Path
 from typing import Any, ClassVar
@@ -22,8 +23,10 @@ from typing import Any, ClassVar
 import numpy as np
 
 from controller.discrete import DiscreteActionController
+from controller.hgp import check_made_with
 from controller.ik import ACTION_LIMIT, ACTIONS
 from harness.common.errors import HarnessError
+from harness.cosim.component import Value
 
 PRETRAINED = Path(__file__).resolve().parent / "pretrained"
 PREFIX = "sb3:"
@@ -67,6 +70,28 @@ class SB3Controller(DiscreteActionController):
         self.model, self.settings = _load(str(self.model_file))
         self._scaled = self.settings.get("observation") == "scaled"
         self._discrete = self.settings.get("action_space") == "discrete"
+
+    def check_parameters(self, values: Mapping[str, Value], step: float | None) -> None:
+        """The discrete-action checks, and the model's decision interval (and IK family
+        where its env.json records one): refused before a run, as ``on_start`` refuses them."""
+        super().check_parameters(values, step)
+        interval = float(self.parameter("decision_interval", values))
+        self._check_made_with(interval, int(self.parameter("ik", values)))
+
+    def on_start(self) -> None:
+        super().on_start()
+        self._check_made_with(self.decision_interval, int(self.family))
+
+    def _check_made_with(self, interval: float, ik: int) -> None:
+        # The agent learned what one decision of its interval does; another interval (or IK
+        # family) is a robot it never saw. env.json records the interval; an IK family only
+        # if it holds one (none does yet: the family is then not checked).
+        made = self.settings.get("decision_interval")
+        if made is not None:
+            check_made_with(
+                f"the SB3 model {str(self.model_file)!r}",
+                interval, float(made), ik, int(self.settings.get("ik", ik)),
+            )  # fmt: skip
 
     def change(self, t: float, state: np.ndarray) -> np.ndarray:
         from harness.trials.envs import scale_state

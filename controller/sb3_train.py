@@ -32,6 +32,8 @@ import numpy as np
 import pandas as pd
 
 from controller.dqn_train import CURVE_COLUMNS
+from harness.common.bounds import MAX_DECISIONS, check_count, check_seed
+from harness.common.cpus import cpu_count
 from harness.common.errors import HarnessError, ParameterError
 from harness.common.io import file_sha256, write_csv_atomic, write_json_atomic
 
@@ -140,12 +142,11 @@ def train_sb3(
             value=algo,
             allowed=", ".join(ALGORITHMS),
         )
-    if seed < 0:
-        raise ParameterError("{seed} {value!r} must be >= 0", "seed", value=seed)
-    if envs < 1:
-        raise ParameterError("{envs} {value!r} must be >= 1", "envs", value=envs)
-    if timesteps is not None and timesteps < 1:
-        raise ParameterError("{timesteps} {value!r} must be >= 1", "timesteps", value=timesteps)
+    check_seed(seed)
+    # one process and plant per environment: beyond four per CPU they only take turns
+    check_count(envs, "envs", 4 * cpu_count())
+    if timesteps is not None:
+        check_count(timesteps, "timesteps", MAX_DECISIONS)
     total = preset.timesteps if timesteps is None else int(timesteps)
     out = Path(out)
     if out.exists() and not out.is_dir():

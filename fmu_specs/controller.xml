@@ -50,7 +50,7 @@
     </ScalarVariable>
     <!-- index 10 -->
     <ScalarVariable name="seed" valueReference="9" causality="parameter" variability="fixed" description="random seed of a stochastic controller">
-      <Integer start="0"/>
+      <Integer start="0" min="0"/>
     </ScalarVariable>
     <!-- index 11 -->
     <ScalarVariable name="target_LHipRoll" valueReference="10" causality="output" variability="continuous" description="joint target of LHipRoll">

@@ -45,12 +45,12 @@ import numpy as np
 
 from controller.ankle_pd import DEFAULT_GAINS
 from controller.ankle_pd_discrete import DiscreteAnklePDController
-from controller.discrete import DECISION_INTERVAL, DiscreteActionController, ik_family
-from controller.ik import ACTION_LEVELS, ACTIONS
+from controller.discrete import DiscreteActionController, ik_family
 from gp.coverage import COVERAGE, coverage_rows, coverage_summary
 from gp.state import COP_TIME_CONSTANT, lowpass_cop_error
 from harness.common.errors import HarnessError, ParameterError
 from harness.common.io import write_json_atomic, write_npz_atomic
+from harness.robot.actions import ACTION_LEVELS, ACTIONS, DECISION_INTERVAL
 
 if TYPE_CHECKING:
     import pandas as pd

@@ -47,12 +47,12 @@ import numpy as np
 from gp.state import COP_TIME_CONSTANT, PAPER_STATE, state_space
 from harness.common.errors import HarnessError
 from harness.common.io import write_npz_atomic
+from harness.robot.actions import IK_FAMILIES
 
 FORMAT = "nao-harness-hgp-table"
 VERSION = 2
 READABLE_VERSIONS = (1, 2)
 STATE_NAMES = PAPER_STATE  # the state of version-1 tables
-IK_FAMILIES = (0, 1)  # controller.ik.IKFamily (not imported: gp.table stays torch- and plant-free)
 V1_DECISION_INTERVAL = 0.1  # s: every version-1 table was made with 0.1 s decisions
 
 

@@ -32,14 +32,15 @@ from typing import Any
 import numpy as np
 import torch
 
-from controller.ik import ACTIONS, SMALL_ACTIONS
 from gp.collect import CollectSettings, Transitions, collect
 from gp.cost import CostSettings
 from gp.exact import FitSettings
 from gp.hgp import HGPResult, HGPSettings, build_table
 from gp.table import ReductionRule
+from harness.common.bounds import check_seed
 from harness.common.errors import HarnessError, ParameterError
 from harness.common.io import file_sha256, write_json_atomic
+from harness.robot.actions import ACTIONS, SMALL_ACTIONS
 
 log = logging.getLogger(__name__)
 
@@ -238,8 +239,7 @@ def train_hgp(
     if decision_interval is not None:
         collect_settings = replace(preset.collect, decision_interval=float(decision_interval))
         preset = replace(preset, collect=collect_settings)
-    if seed < 0:
-        raise HarnessError(f"seed = {seed!r} must be >= 0")
+    check_seed(seed)
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise ParameterError("{out} {path!r} exists and is not a folder", "out", path=str(out))

@@ -69,8 +69,8 @@ def run_trial(
     of a discrete-action controller. The result has ``summary`` (the row of summary.csv, a
     dict) and ``timeseries`` (a DataFrame, one row per control step).
     """
+    from harness.trials.trial import check_controller, with_parameters
     from harness.trials.trial import run_trial as run
-    from harness.trials.trial import with_parameters
 
     if scenario is None:
         try:
@@ -84,6 +84,7 @@ def run_trial(
 
         positive(float(decision_interval), "decision_interval")
     controller = with_parameters(controller, decision_interval=decision_interval)
+    check_controller(controller)  # a value its start would refuse: an error, not a result
     return run(controller, scenario, seed=seed)
 
 

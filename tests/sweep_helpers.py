@@ -6,6 +6,7 @@ at 20° hold tips within a few seconds unless the platform moves slowly; at 8° 
 
 from __future__ import annotations
 
+import hashlib
 import os
 import signal
 import subprocess
@@ -81,6 +82,16 @@ def read_trials(folder: Path) -> pd.DataFrame:
     """trials.csv without the wall time, sorted: what must not depend on the executor."""
     df = pd.read_csv(folder / TRIALS).drop(columns="wall_time_s")
     return df.sort_values("trial_id").reset_index(drop=True)
+
+
+def checksums(folder: Path) -> dict[str, str]:
+    """SHA-256 of every file under ``folder`` (and "dir" for each folder), by relative path:
+    a refused run must leave exactly this."""
+    out = {}
+    for p in sorted(folder.rglob("*")):
+        key = str(p.relative_to(folder))
+        out[key] = hashlib.sha256(p.read_bytes()).hexdigest() if p.is_file() else "dir"
+    return out
 
 
 def snapshot(folder: Path) -> dict[str, tuple[bytes, int]]:

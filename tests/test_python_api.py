@@ -2,7 +2,8 @@
 package root exports its verbs without importing them up front.
 
 The blocks run in order, each in a fresh interpreter, in a scratch folder laid out like the
-repository (``examples/`` copied), so that what they write stays out of the checkout.
+repository (``examples/`` copied), so that what they write stays out of the checkout; each
+runs twice there, since a user may paste a block again.
 """
 
 from __future__ import annotations
@@ -54,16 +55,17 @@ def test_the_section_has_the_four_examples():
 @pytest.mark.parametrize("index", range(len(api_blocks())))
 def test_the_readme_python_blocks_run_as_written(scratch, index):
     code = api_blocks()[index]
-    done = subprocess.run(
-        [sys.executable, "-c", code],
-        cwd=scratch,
-        env=_environment(),
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert done.returncode == 0, (code, done.stdout, done.stderr)
-    assert "Traceback" not in done.stderr, (code, done.stderr)
+    for attempt in (1, 2):  # the second run finds the first one's files
+        done = subprocess.run(
+            [sys.executable, "-c", code],
+            cwd=scratch,
+            env=_environment(),
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        assert done.returncode == 0, (attempt, code, done.stdout, done.stderr)
+        assert "Traceback" not in done.stderr, (attempt, code, done.stderr)
 
 
 def test_import_harness_stays_cheap():

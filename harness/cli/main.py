@@ -121,7 +121,7 @@ def evaluate(
     from harness.common.io import write_csv_atomic
     from harness.common.outputs import check_new_file, check_output_folder
     from harness.trials.scenario import Scenario
-    from harness.trials.trial import check_seed, run_trial
+    from harness.trials.trial import check_controller, check_seed, run_trial
 
     if profile is not None:
         _refuse_with_profile(ctx, ("fx", "fy", "mx", "my"))
@@ -136,13 +136,14 @@ def evaluate(
     if profile is not None:
         _check_profile_file(profile)
     check_seed(seed)
-    names = ["summary.csv", "timeseries.csv", *([] if no_plot else ["trial.png"])]
-    check_output_folder(out, "out", force, names)
+    # trial.png too with --no-plot: a run replaces the whole trial, an old figure included
+    check_output_folder(out, "out", force, ["summary.csv", "timeseries.csv", "trial.png"])
     if log is not None:
         check_new_file(log, "log", force, (".mcap",))
     from harness.cli.sweep import controller_with_options
 
     controller = controller_with_options(controller, decision_interval)
+    check_controller(controller)  # what its start would refuse: before any file is replaced
     if log is not None:
         from harness.logs.poses import run_pose_trial
 
@@ -156,6 +157,8 @@ def evaluate(
         from harness.reports.trial_plot import plot_trial
 
         plot_trial(result.timeseries, out / "trial.png", result.summary)
+    else:  # no figure of this run: none of an earlier one beside its CSVs either
+        (out / "trial.png").unlink(missing_ok=True)
     if log is not None:
         _write_log(log, result, controller, scenario, seed)
     s = result.summary
@@ -252,7 +255,13 @@ def replay(log: Path, out: Path, fps: float, speed: float, size: int) -> None:
 
 
 @cli.command("export-fmu")
-@click.option("--controller", "controller_name", required=True, help="Registered controller.")
+@click.option(
+    "--controller",
+    "controller_name",
+    required=True,
+    help="Registered controller, parameters in brackets if any (NAME[key=value;...]: the "
+    "FMU's start values of those parameters).",
+)
 @click.option(
     "--out",
     required=True,

@@ -215,10 +215,7 @@ def _magnitude(text: str, option: str = "--magnitude") -> float:
 
 
 def _one_frequency(text: str, option: str) -> float:
-    values = ranges.frequencies(text, option)
-    if len(values) != 1:
-        raise HarnessError(f"{option} {text!r}: give one frequency, not {len(values)}")
-    return values[0]
+    return ranges.frequency(text, option)
 
 
 # ---- fig6, fig7 -----------------------------------------------------------------------------
@@ -273,7 +270,7 @@ fig7 = _scan_command("fig7")
 
 
 # ---- fig8, fig9 -----------------------------------------------------------------------------
-@reproduce.command(short_help="Success-rate bandwidth map over (f_x, f_y), iso-lines 60-100 %.")
+@reproduce.command(short_help="Success-rate bandwidth map over (f_x, f_y), with the paper's.")
 @click.option("--fx", default=None, help="Roll frequencies (Hz) [default: the scale's].")
 @click.option("--fy", default=None, help="Pitch frequencies (Hz) [default: the scale's].")
 @click.option(
@@ -286,8 +283,9 @@ fig7 = _scan_command("fig7")
 def fig8(**kw: Any) -> None:
     """Success rate per (f_x, f_y) cell (the paper's Fig. 8), by the bandwidth sweep.
 
-    Writes fig8.csv (one row per cell), trials.csv, manifest.json and fig8.png (iso-lines at
-    60, 70, 80, 90 and 100 %).
+    Writes fig8.csv (one row per cell), trials.csv, manifest.json and fig8.png (the cells as
+    a heat map with the outlines of the 100 % cells, of the paper's 100 % boundary and of
+    ankle-pd's shipped quick-grid map), as `harness bandwidth` draws it.
     """
     from harness.reproduce import maps
 

@@ -16,11 +16,13 @@ from typing import Any
 
 import click
 
+from harness.cli.names import option_names
 from harness.cli.options import OutPath, decision_interval_option
 from harness.common.errors import HarnessError
 from harness.reproduce import paper
-from harness.sweeps import orchestrate, ranges
+from harness.sweeps import limits, orchestrate, ranges
 from harness.sweeps.orchestrate import SweepOptions, SweepResult
+from harness.trials.scenario import MAX_DURATION_S
 
 PAPER_GRID = paper.FREQUENCY_GRID
 PAPER_SCAN = "0.0333,0.05,0.0667,0.0833,0.1,0.125,0.1667,0.2,0.25"
@@ -139,11 +141,10 @@ def common_options(f: Callable) -> Callable:
 
 
 def check_seeds(count: int, first: int, first_option: str = "--first-seed") -> list[int]:
-    """The seeds ``first, first + 1, ...`` (``count`` of them), checked."""
-    if count < 1:
-        raise HarnessError(f"--seeds {count} must be >= 1")
-    if first < 0:
-        raise HarnessError(f"{first_option} {first} must be >= 0")
+    """The seeds ``first, first + 1, ...`` (``count`` of them), checked before the list is
+    built (``--seeds 1000000000`` would fill the memory)."""
+    with option_names(seeds="--seeds", first_seed=first_option):
+        limits.check_seed_count(count, first)
     return list(range(first, first + count))
 
 
@@ -151,6 +152,7 @@ def duration_fields(kw: dict[str, Any]) -> dict[str, Any]:
     """Pop and check the options of :func:`duration_option_list`: SweepOptions' fields."""
     max_duration = positive_float(kw.pop("max_duration"), "--max-duration")
     assert max_duration is not None
+    limits.check_seconds(max_duration, "max_duration", MAX_DURATION_S)
     return {
         "duration": positive_float(kw.pop("duration"), "--duration"),
         "max_duration": max_duration,
@@ -166,12 +168,16 @@ def executor_fields(kw: dict[str, Any]) -> dict[str, Any]:
     scheduler = kw.pop("scheduler")
     if scheduler is not None and executor != "dask":
         raise HarnessError("--scheduler needs --executor dask")
+    limits.check_workers(workers, local=scheduler is None)
+    timeout = positive_float(kw.pop("connect_timeout"), "--connect-timeout")
+    assert timeout is not None
+    limits.check_seconds(timeout, "connect_timeout", limits.MAX_CONNECT_TIMEOUT_S)
     return {
         "resume": kw.pop("resume"),
         "executor": executor,
         "workers": workers,
         "scheduler": scheduler,
-        "connect_timeout": positive_float(kw.pop("connect_timeout"), "--connect-timeout"),
+        "connect_timeout": timeout,
         "log_trials": kw.pop("log_trials"),
         "quiet": kw.pop("quiet"),
     }
@@ -235,7 +241,8 @@ def bandwidth(**kw: Any) -> None:
     """Success rate per (f_x, f_y) cell at fixed magnitudes (the paper's Fig. 8).
 
     Writes trials.csv (one row per trial), cells.csv (one row per cell), manifest.json and
-    bandwidth.png (iso-lines at 60, 70, 80, 90 and 100 %) into --out.
+    bandwidth.png (the cells as a heat map with the outlines of the 100 % cells, of the
+    paper's 100 % boundary and of ankle-pd's shipped quick-grid map) into --out.
     """
     fxs = ranges.frequencies(kw.pop("fx"), "--fx")
     fys = ranges.frequencies(kw.pop("fy"), "--fy")
@@ -245,6 +252,7 @@ def bandwidth(**kw: Any) -> None:
     coarse = kw.pop("coarse_step")
     if coarse < 1:
         raise HarnessError(f"--coarse-step {coarse} must be >= 1")
+    limits.check_count(coarse, "coarse_step", limits.MAX_COARSE_STEP)
     options = sweep_options(kw)
     report(orchestrate.bandwidth(options, fxs, fys, mx, my, adaptive=adaptive, coarse_step=coarse))
 
@@ -304,14 +312,13 @@ def frequency_scan(**kw: Any) -> None:
     manifest.json and cop_scatter.png.
     """
     fxs = ranges.frequencies(kw.pop("fx"), "--fx")
-    fy_text = kw.pop("fy")
-    same = fy_text.strip().lower() == "same"
-    fys = None if same else ranges.frequencies(fy_text, "--fy")
+    fys = ranges.scan_frequencies(kw.pop("fy"), "--fy")  # None: `same`, f_y = f_x
     mx = ranges.magnitude(kw.pop("mx"), "--mx")
     my = ranges.magnitude(kw.pop("my"), "--my")
     n_samples = kw.pop("samples")
     if n_samples < 1:
         raise HarnessError(f"--samples {n_samples} must be >= 1")
+    limits.check_count(n_samples, "samples", limits.MAX_SAMPLES)
     options = sweep_options(kw)
     report(orchestrate.frequency_scan(options, fxs, fys, mx, my, samples=n_samples))
 

@@ -18,16 +18,29 @@ so the master cannot tell the two apart.
 from __future__ import annotations
 
 import enum
-import math
 import operator
-from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import replace
 from typing import Any, ClassVar, TypeAlias
 
 from harness.common.errors import HarnessError
 
-# A port's value as Python holds it: FMI's Real, Integer, Boolean and String.
-Value: TypeAlias = float | int | bool | str
+# The ports and their values, re-exported: components and their users import them here.
+from harness.cosim.ports import (
+    Causality,
+    Port,
+    PortInfo,
+    PortType,
+    Value,
+    Variability,
+    check_finite,
+    check_port_value,
+    checked_value,
+    convert_value,
+    default_initial,
+    parse_start,
+)
+
 # What a component's ``make_transfer`` offers: ``store(fetch())`` moves one batch of values.
 Move: TypeAlias = tuple[Callable[[], object], Callable[..., None]]
 
@@ -41,147 +54,6 @@ class Status(enum.IntEnum):
     ERROR = 3
     FATAL = 4
     PENDING = 5
-
-
-class Causality(enum.StrEnum):
-    """FMI 2.0 causality of a port: what it is to the outside (an input, an output, ...)."""
-
-    PARAMETER = "parameter"
-    INPUT = "input"
-    OUTPUT = "output"
-    LOCAL = "local"
-    CALCULATED_PARAMETER = "calculatedParameter"
-    INDEPENDENT = "independent"
-
-
-class Variability(enum.StrEnum):
-    """FMI 2.0 variability of a port: when its value may change."""
-
-    CONSTANT = "constant"
-    FIXED = "fixed"
-    TUNABLE = "tunable"
-    DISCRETE = "discrete"
-    CONTINUOUS = "continuous"
-
-
-class PortType(enum.StrEnum):
-    """FMI 2.0 type of a port's value (an enumeration is read and written as an Integer)."""
-
-    REAL = "Real"
-    INTEGER = "Integer"
-    BOOLEAN = "Boolean"
-    STRING = "String"
-
-
-@dataclass(frozen=True)
-class PortInfo:
-    """One scalar port, as a modelDescription ``ScalarVariable`` describes it."""
-
-    name: str
-    causality: Causality
-    variability: Variability
-    type: PortType
-    start: Value
-    unit: str = ""
-    description: str = ""
-    value_reference: int = -1
-    # FMI "initial": "exact" (the start value is used as is and may be set before the run),
-    # "approx", "calculated", or "" (an input, which has none).
-    initial: str = ""
-
-    @property
-    def start_settable(self) -> bool:
-        """Whether a value may be set before the run (FMI 2.0: inputs, initial="exact")."""
-        return (
-            self.causality is Causality.INPUT
-            or (
-                self.causality is Causality.PARAMETER
-                and self.variability is not Variability.CONSTANT
-            )
-            or (
-                self.causality is Causality.OUTPUT
-                and self.initial == "exact"
-                and self.variability is not Variability.CONSTANT
-            )
-        )
-
-
-_CONVERT: dict[PortType, Callable[[Value], Value]] = {
-    PortType.REAL: float,
-    PortType.INTEGER: int,
-    PortType.BOOLEAN: bool,
-    PortType.STRING: str,
-}
-_ZERO: dict[PortType, Value] = {
-    PortType.REAL: 0.0,
-    PortType.INTEGER: 0,
-    PortType.BOOLEAN: False,
-    PortType.STRING: "",
-}
-
-
-def convert_value(port_type: PortType, value: Value) -> Value:
-    """``value`` as the Python type of a port of ``port_type`` (float, int, bool or str).
-
-    The one conversion by port type: native components, FMUs and declarations use it, so
-    that a value set anywhere is stored as the same object type.
-    """
-    return _CONVERT[port_type](value)
-
-
-def parse_start(text: str | None, port_type: PortType) -> Value:
-    """A start value as a modelDescription writes it (text, or None: the type's zero)."""
-    if text is None:
-        return _ZERO[port_type]
-    if port_type is PortType.BOOLEAN:
-        return text.strip() in ("true", "1")
-    return convert_value(port_type, text)
-
-
-def default_initial(causality: Causality, variability: Variability) -> str:
-    """FMI 2.0's default of ``initial`` for a causality and variability (its table 3)."""
-    if causality is Causality.INPUT or causality is Causality.INDEPENDENT:
-        return ""
-    if causality is Causality.PARAMETER or variability is Variability.CONSTANT:
-        return "exact"
-    return "calculated"
-
-
-def Port(  # noqa: N802 - reads like a declaration, as in FMI tooling
-    name: str,
-    causality: str,
-    type: str = "Real",
-    start: Value = 0.0,
-    unit: str = "",
-    variability: str | None = None,
-    description: str = "",
-    initial: str | None = None,
-) -> PortInfo:
-    """Declare a port; variability and initial default to FMI's usual ones for the causality.
-
-    ``initial="exact"`` on an output (a state) lets a system file set its start value.
-    """
-    if variability is None:
-        if causality == "parameter":
-            variability = "fixed"
-        elif type == "Real":
-            variability = "continuous"
-        else:
-            variability = "discrete"
-    port_type = PortType(type)
-    if port_type is not PortType.STRING:  # a String start is kept as declared
-        start = convert_value(port_type, start)
-    cause, var = Causality(causality), Variability(variability)
-    return PortInfo(
-        name=name,
-        causality=cause,
-        variability=var,
-        type=port_type,
-        start=start,
-        unit=unit,
-        description=description,
-        initial=default_initial(cause, var) if initial is None else initial,
-    )
 
 
 class ComponentError(Exception):
@@ -370,46 +242,81 @@ class Component:
     def terminate(self) -> None:
         """Release resources; the component is not used afterwards."""
 
+    # ---- what a run may set (checked before it starts) ----------------------------------
+    def check_parameters(self, values: Mapping[str, Value], step: float | None) -> None:
+        """Refuse parameter values this component cannot run with, before anything runs.
 
-def check_finite(name: str, value: float) -> float:
-    """Raise ``ValueError`` naming ``name`` when ``value`` is NaN or infinite."""
-    if not math.isfinite(value):
-        raise ValueError(f"{name} = {value!r} is not a finite number")
-    return value
+        ``values``: the parameters a run sets, by name (the others keep their start values);
+        ``step``: the run's communication step (s), or None where the host picks it (an
+        exported FMU). Raises :class:`HarnessError` (or ``ValueError``, as the checks the
+        component repeats when it starts) naming the value and what is allowed. Every command
+        calls it, through :func:`check_component_parameters`, for each component it will run
+        before it writes anything, so that a value refused at the start of a run never
+        becomes a run that ended with an error.
+
+        Here each value is checked against its port's declaration (:func:`check_port_value`).
+        A subclass adds what no single port can say (a relation to ``step``, the settings of
+        an artifact it loaded), reading the run's values with :meth:`parameter`, after
+        calling ``super()``.
+        """
+        for name, value in values.items():
+            check_port_value(self._parameter_port(name), value)
+
+    def parameter(self, name: str, values: Mapping[str, Value]) -> Any:
+        """The value parameter ``name`` will have in a run that sets ``values`` (Any as in
+        :meth:`get_value`)."""
+        port = self.port(name)
+        return convert_value(port.type, values[name]) if name in values else port.start
+
+    def set_starts(self, values: Mapping[str, Value]) -> None:
+        """Make ``values`` (checked) the start values of these parameters, kept across
+        :meth:`reset`: the starts an exported FMU declares (``NAME[key=value]``)."""
+        for name, value in values.items():
+            port = self._parameter_port(name)
+            start = check_port_value(port, value)
+            self.port_list[port.value_reference] = replace(port, start=start)
+            self.values[port.value_reference] = start
+
+    def _parameter_port(self, name: str) -> PortInfo:
+        if name not in self.vr or self.port(name).causality is not Causality.PARAMETER:
+            known = ", ".join(sorted(self.names(Causality.PARAMETER))) or "none"
+            raise HarnessError(f"no parameter {name!r}; its parameters: {known}")
+        return self.port(name)
 
 
-_TYPE_NEEDS = {
-    PortType.REAL: "a number",
-    PortType.INTEGER: "a whole number",
-    PortType.BOOLEAN: "true or false",
-    PortType.STRING: "a string",
-}
-
-
-def checked_value(what: str, port: PortInfo, value: object) -> Value:
-    """``value`` converted to the type of ``port``, or a one-line error naming both.
-
-    Stricter than :func:`convert_value`, for values a user writes (a system file, an
-    event): a Boolean is not a number, a Real is not a whole number unless it is integral.
-    """
-    t = port.type
-    ok: Value | None = None
-    if t is PortType.REAL:
-        if isinstance(value, int | float) and not isinstance(value, bool):
-            ok = float(value)
-    elif t is PortType.INTEGER:
-        if isinstance(value, int) and not isinstance(value, bool):
-            ok = value
-        elif isinstance(value, float) and value.is_integer():
-            ok = int(value)
-    elif t is PortType.BOOLEAN:
-        if isinstance(value, bool):
-            ok = value
-    elif isinstance(value, str):
-        ok = value
-    if ok is None:
+def check_component_parameters(
+    component: Component, values: Mapping[str, Value], step: float | None, what: str
+) -> None:
+    """:meth:`Component.check_parameters` as a command calls it: any refusal becomes one
+    :class:`HarnessError` line that starts with ``what`` (how the command names the
+    component), a plug-in's failing check included, never a traceback."""
+    try:
+        component.check_parameters(values, step)
+    except (HarnessError, ValueError) as exc:
+        raise HarnessError(f"{what}: {' '.join(str(exc).split())}") from None
+    except Exception as exc:  # a plug-in's own check failed: still one line
         raise HarnessError(
-            f"{what} = {value!r}: {port.name} is a {t.value} {port.causality.value}, "
-            f"it takes {_TYPE_NEEDS[t]}"
-        )
-    return ok
+            f"{what}: checking its parameters failed: {type(exc).__name__}: "
+            f"{' '.join(str(exc).split())}"
+        ) from None
+
+
+__all__ = [
+    "Causality",
+    "Component",
+    "ComponentError",
+    "Move",
+    "Port",
+    "PortInfo",
+    "PortType",
+    "Status",
+    "Value",
+    "Variability",
+    "check_component_parameters",
+    "check_finite",
+    "check_port_value",
+    "checked_value",
+    "convert_value",
+    "default_initial",
+    "parse_start",
+]

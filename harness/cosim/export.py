@@ -178,6 +178,7 @@ def patch_model_description(
     starts: Mapping[str, str] | None = None,
     generation_tool: str | None = None,
     extra_files: Mapping[str, str] | None = None,
+    bounds: Mapping[str, tuple[float | None, float | None]] | None = None,
 ) -> None:
     """Rewrite ``modelDescription.xml`` of a pythonfmu FMU in place so that it validates.
 
@@ -187,6 +188,8 @@ def patch_model_description(
     ``ModelStructure`` is rebuilt: ``Outputs`` with explicit ``dependencies`` and the
     ``InitialUnknowns`` FMI 2.0 requires (outputs whose initial is approx or calculated).
     ``extra_files``: archive name -> text of files to add (e.g. documentation).
+    ``bounds``: the ``min`` and ``max`` (None: none) of Real and Integer variables, so that a
+    host checks a value against them before it runs the FMU.
     """
     fmu = Path(fmu)
     units = dict(units or {})
@@ -206,6 +209,9 @@ def patch_model_description(
             v.set("description", descriptions[name])
         if name in units and child.tag == "Real" and units[name]:
             child.set("unit", units[name])
+        for attribute, bound in zip(("min", "max"), (bounds or {}).get(name, ()), strict=False):
+            if bound is not None and child.tag in ("Real", "Integer"):
+                child.set(attribute, _real_text(bound) if child.tag == "Real" else str(int(bound)))
         if starts and name in starts:
             child.set("start", starts[name])
         elif child.tag == "Real" and (start := child.get("start")) is not None:
@@ -376,12 +382,24 @@ def export_component_fmu(
             starts=starts,
             generation_tool=f"nao-balance-harness {ver} (PythonFMU {pythonfmu.__version__})",
             extra_files=extra_files,
+            bounds={p.name: port_bounds(p) for p in native.port_list},
         )
         problems = validate_fmu(str(built))
         if problems:  # pragma: no cover - a regression in the rewrite above
             raise HarnessError(f"exported FMU of {name!r} does not validate: {problems[0]}")
         write_atomically(built, out)
     return out
+
+
+def port_bounds(port: PortInfo) -> tuple[float | None, float | None]:
+    """The FMI ``min`` and ``max`` of a port: its own, else those of its allowed values (an
+    Integer family such as ``ik``'s). FMI's bounds are inclusive: a bound the value must
+    exceed (``min_exclusive``) is written as ``min``, and the FMU refuses the bound itself
+    when it starts."""
+    numbers = [float(v) for v in port.allowed if not isinstance(v, bool | str)]
+    low = port.min if port.min is not None else (min(numbers) if numbers else None)
+    high = port.max if port.max is not None else (max(numbers) if numbers else None)
+    return low, high
 
 
 def write_atomically(source: Path, out: Path) -> None:

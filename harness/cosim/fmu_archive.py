@@ -17,7 +17,7 @@ import tempfile
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 from xml.etree import ElementTree
 
 from fmpy import read_model_description
@@ -220,6 +220,7 @@ def describe_ports(md: ModelDescription, path: Path) -> FMUPorts:
                 description=v.description or "",
                 value_reference=int(v.valueReference),
                 initial=v.initial or default_initial(causality, variability),
+                **declared_bounds(v),
             )
         except ValueError as e:
             raise HarnessError(
@@ -232,6 +233,22 @@ def describe_ports(md: ModelDescription, path: Path) -> FMUPorts:
         if v.start is not None:
             ports.has_start.add(port.name)
     return ports
+
+
+def declared_bounds(v: Any) -> dict[str, Any]:
+    """What a variable declares it accepts (``PortInfo``'s ``min``, ``max``, ``allowed``):
+    its own ``min``/``max``, else its declared type's; an Enumeration's item values. FMPy
+    keeps them as text; a bound that is not a number is an unusable variable (ValueError)."""
+    declared = v.declaredType
+    low = v.min if v.min is not None else getattr(declared, "min", None)
+    high = v.max if v.max is not None else getattr(declared, "max", None)
+    bounds: dict[str, Any] = {
+        "min": None if low is None else float(low),
+        "max": None if high is None else float(high),
+    }
+    if v.type == "Enumeration" and declared is not None and declared.items:
+        bounds["allowed"] = tuple(int(item.value) for item in declared.items)
+    return bounds
 
 
 def output_feedthrough(

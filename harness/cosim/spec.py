@@ -9,7 +9,7 @@ none) is accepted with a warning naming it, the same rule as for connections.
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cache
 from pathlib import Path
 
@@ -33,6 +33,8 @@ class SpecPort:
     type: str
     unit: str
     start: object
+    min: str | None = None  # what a value set from outside may be (text), as in the spec
+    max: str | None = None
 
 
 def spec_path(kind: str) -> Path:
@@ -53,6 +55,8 @@ def load_spec(kind: str) -> tuple[SpecPort, ...]:
             type=v.type,
             unit=v.unit or "",
             start=v.start,
+            min=v.min,
+            max=v.max,
         )
         for v in md.modelVariables
     )
@@ -105,7 +109,9 @@ def ports_from_spec(kind: str) -> list[PortInfo]:
     out = []
     for sp in load_spec(kind):
         start = parse_start(sp.start, PortType(sp.type))  # type: ignore[arg-type]
-        out.append(Port(sp.name, sp.causality, type=sp.type, start=start, unit=sp.unit))
+        low, high = (None if b is None else float(b) for b in (sp.min, sp.max))
+        port = Port(sp.name, sp.causality, type=sp.type, start=start, unit=sp.unit)
+        out.append(replace(port, min=low, max=high))
     return out
 
 

@@ -43,7 +43,13 @@ from pathlib import Path
 from typing import Any, TypeAlias
 
 from harness.common.errors import HarnessError
-from harness.cosim.component import Component
+from harness.cosim.component import (
+    Causality,
+    Component,
+    Value,
+    check_component_parameters,
+    check_port_value,
+)
 from harness.cosim.master import ALGORITHMS, Master, RunResult
 
 Resolver: TypeAlias = Callable[[str], type]
@@ -137,6 +143,8 @@ def build_component(
         component = cls(name=name, **options)
     except TypeError as exc:
         raise HarnessError(f"{where}: cannot construct {entry['class']} ({exc})") from None
+    except HarnessError as exc:  # e.g. a controller's missing table: name the component
+        raise HarnessError(f"{where}: {exc}") from None
     if not isinstance(component, Component):
         raise HarnessError(f"{where}: {entry['class']} is not a harness Component")
     if kind and kind != component.kind:
@@ -208,8 +216,41 @@ def load_system(path: str | Path, resolve: Resolver | None = None) -> tuple[Mast
     variables = output.get("variables")
     if variables is None:
         variables = [f"{c.name}.{p}" for c in master.components.values() for p in c.names("output")]
+    check_parameters(master)
     master.build()
     return master, [str(v) for v in variables]
+
+
+def check_parameters(master: Master) -> None:
+    """Refuse, before the run, a parameter value a component would refuse when it starts.
+
+    Each component checks the parameters it starts with (its ``parameters`` and the events
+    at the start time, :meth:`Component.check_parameters`, at the master's step); a later
+    event's value is checked against its port's declaration. A controller's ``ik = 2``
+    then ends ``harness cosim`` with one line instead of a run that failed at its start.
+    """
+    given: dict[str, dict[str, Value]] = {name: {} for name in master.components}
+    for (name, port), value in master.parameters.items():
+        given[name][port] = value
+    for event in master.events:  # in time order: the last one at the start wins
+        component = master.components[event.component]
+        if event.time > master.start:
+            _check_event(component, event.port, event.value)
+        else:
+            given[event.component][event.port] = event.value
+    for name, component in master.components.items():
+        parameters = set(component.names(Causality.PARAMETER))
+        values = {port: v for port, v in given[name].items() if port in parameters}
+        check_component_parameters(component, values, master.step, f"[[component]] {name!r}")
+
+
+def _check_event(component: Component, port: str, value: Value) -> None:
+    info = component.port(port)
+    if info.causality is Causality.PARAMETER:
+        try:
+            check_port_value(info, value)
+        except HarnessError as exc:
+            raise HarnessError(f"[[event]] {component.name}.{port}: {exc}") from None
 
 
 def run_system(

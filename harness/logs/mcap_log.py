@@ -278,12 +278,16 @@ def trial_mcap_bytes(frame: pd.DataFrame, summary: Mapping[str, Any], trial_id: 
 
 def read_channels(path: Path) -> dict[str, list[tuple[int, dict]]]:
     """Every message of the JSON channels of an MCAP trial log by topic: (log time ns,
-    decoded JSON). The protobuf channels of :mod:`harness.logs.scene` are left out."""
+    decoded JSON). The protobuf channels of :mod:`harness.logs.scene` are left out. A file that
+    is not a whole MCAP log is a :class:`~harness.common.errors.HarnessError` of one line."""
     from mcap.reader import make_reader
 
+    from harness.logs.mcap_files import reading_mcap
+
+    path = Path(path)
     out: dict[str, list[tuple[int, dict]]] = {}
-    with open(path, "rb") as f:
-        reader = make_reader(f)
+    with reading_mcap(path), open(path, "rb") as f:
+        reader = make_reader(f, validate_crcs=True)
         for _, channel, message in reader.iter_messages(log_time_order=False):
             if channel.message_encoding != "json":
                 continue

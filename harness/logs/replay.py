@@ -59,40 +59,37 @@ def check_out(out: Path) -> None:
 
 def read_log(path: Path) -> Log:
     """Read the 3-D channels of a trial log; a user error if it is not one."""
-    from mcap.exceptions import McapError
     from mcap.reader import make_reader
     from mcap_protobuf.decoder import DecoderFactory
 
-    if not path.is_file():
-        raise HarnessError(f"{str(path)!r} is not a file")
+    from harness.logs.mcap_files import reading_mcap
+
     times: list[int] = []
     poses: dict[str, list[list[float]]] = {}
     shapes: dict[str, list[Shape]] = {}
     markers: list[Any] = []
     title = ""
-    try:
-        with open(path, "rb") as f:
-            reader = make_reader(f, decoder_factories=[DecoderFactory()])
-            topics = [TF_TOPIC, ROBOT_TOPIC, MARKERS_TOPIC]
-            for _, channel, message, decoded in reader.iter_decoded_messages(topics=topics):
-                if channel.topic == TF_TOPIC:
-                    times.append(message.log_time)
-                    for tf in decoded.transforms:
-                        if tf.parent_frame_id != WORLD_FRAME:
-                            continue
-                        tr, q = tf.translation, tf.rotation
-                        poses.setdefault(tf.child_frame_id, []).append(
-                            [tr.x, tr.y, tr.z, q.w, q.x, q.y, q.z]
-                        )
-                elif channel.topic == ROBOT_TOPIC and not shapes:
-                    shapes = _shapes(decoded)
-                elif channel.topic == MARKERS_TOPIC:
-                    markers.append(decoded)
-            for record in reader.iter_metadata():
-                if record.name == "trial":
-                    title = _title(record.metadata)
-    except (McapError, EOFError, ValueError, OSError) as exc:
-        raise HarnessError(f"{str(path)!r} is not a readable MCAP trial log: {exc}") from None
+    with reading_mcap(path), open(path, "rb") as f:
+        # CRCs checked: a damaged chunk is refused rather than drawn
+        reader = make_reader(f, validate_crcs=True, decoder_factories=[DecoderFactory()])
+        topics = [TF_TOPIC, ROBOT_TOPIC, MARKERS_TOPIC]
+        for _, channel, message, decoded in reader.iter_decoded_messages(topics=topics):
+            if channel.topic == TF_TOPIC:
+                times.append(message.log_time)
+                for tf in decoded.transforms:
+                    if tf.parent_frame_id != WORLD_FRAME:
+                        continue
+                    tr, q = tf.translation, tf.rotation
+                    poses.setdefault(tf.child_frame_id, []).append(
+                        [tr.x, tr.y, tr.z, q.w, q.x, q.y, q.z]
+                    )
+            elif channel.topic == ROBOT_TOPIC and not shapes:
+                shapes = _shapes(decoded)
+            elif channel.topic == MARKERS_TOPIC:
+                markers.append(decoded)
+        for record in reader.iter_metadata():
+            if record.name == "trial":
+                title = _title(record.metadata)
     if not times or not shapes:
         raise HarnessError(
             f"{str(path)!r} has no {TF_TOPIC} transforms or no {ROBOT_TOPIC} scene "

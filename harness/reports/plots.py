@@ -1,5 +1,5 @@
-"""Figures of the sweeps as PNG: bandwidth map (Fig. 8), magnitude maps (Fig. 9), CoP
-scatter and bounds (Figs. 6-7).
+"""Figures of the sweeps as PNG: bandwidth map (Fig. 8, :mod:`harness.reports.bandwidth`),
+magnitude maps (Fig. 9), CoP scatter and bounds (Figs. 6-7).
 
 Drawn with matplotlib's object API (``Figure`` without pyplot), so that no GUI backend is
 needed in a worker, a test or a headless machine.
@@ -7,68 +7,28 @@ needed in a worker, a test or a headless machine.
 
 from __future__ import annotations
 
-import itertools
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 from matplotlib import colormaps
-from matplotlib.colors import BoundaryNorm, ListedColormap
+from matplotlib.artist import Artist
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch, Rectangle
 
 from harness.common.figures import save_png
-from harness.sweeps.cells import ISO_LEVELS
+from harness.reports.bandwidth import bandwidth_map, draw_bandwidth_map
+from harness.reports.bandwidth import cell_grid as _grid
 from harness.trials.reward import STABLE_HALF_WIDTHS_M
 
-# Bands of the bandwidth map: below 60 %, 60-70, 70-80, 80-90, 90-100, exactly 100 %.
-BAND_EDGES = [0.0, 0.6, 0.7, 0.8, 0.9, 0.99999, 1.00001]
-BAND_COLOURS = ["#f0f0f0", "#fde0c5", "#facba6", "#f59e72", "#e9615a", "#b2182b"]
-BAND_LABELS = ["<60 %", "60 %", "70 %", "80 %", "90 %", "100 %"]
-
-
-def _grid(cells: pd.DataFrame, column: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(f_x values, f_y values, Z[i_fy, i_fx]) of a cells table."""
-    # pivot, not pivot_table: a row or column of NaN cells (nothing passed) must stay.
-    table = cells.pivot(index="fy_hz", columns="fx_hz", values=column)
-    table = table.sort_index().sort_index(axis=1)
-    z = table.to_numpy(dtype=float)
-    return table.columns.to_numpy(float), table.index.to_numpy(float), z
-
-
-def bandwidth_map(cells: pd.DataFrame, path: Path, title: str = "") -> Path:
-    """Success rate per (f_x, f_y) cell with iso-lines at 60, 70, 80, 90 and 100 %."""
-    fx, fy, z = _grid(cells, "success_rate")
-    fig = Figure(figsize=(6.4, 5.2))
-    ax = fig.add_subplot()
-    cmap = ListedColormap(BAND_COLOURS)
-    norm = BoundaryNorm(BAND_EDGES, cmap.N)
-    mesh = ax.pcolormesh(fx, fy, np.ma.masked_invalid(z), cmap=cmap, norm=norm, shading="nearest")
-    if z.shape[0] >= 2 and z.shape[1] >= 2 and np.isfinite(z).any():
-        # 100 % is drawn just below 1 so that the line runs around the cells at exactly 1.
-        levels = [lv if lv < 1 else 0.9999 for lv in ISO_LEVELS]
-        finite = z[np.isfinite(z)]
-        if not ((finite > 0) & (finite < 1)).any():
-            # Every cell is 0 % or 100 %: all iso-lines run along the same cell edges.
-            levels = levels[-1:]
-        filled = np.nan_to_num(z, nan=0.0)
-        styles = ["dotted", "dashdot", "dashed", (0, (5, 1)), "solid"][-len(levels) :]
-        lines = ax.contour(
-            fx, fy, filled, levels=levels, colors="k", linewidths=1.0, linestyles=styles
-        )
-        labels = {lv: f"{round(lv * 100)} %" for lv in levels}
-        ax.clabel(lines, fmt=lambda v: labels.get(v, f"{v:.0%}"), fontsize=7, inline=True)
-    if "evaluated" in cells.columns and not cells["evaluated"].astype(bool).all():
-        run = cells[cells["evaluated"].astype(bool)]
-        ax.plot(run["fx_hz"], run["fy_hz"], ".", ms=2.5, color="0.25", label="evaluated cells")
-        ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
-    bar = fig.colorbar(mesh, ax=ax, ticks=[(a + b) / 2 for a, b in itertools.pairwise(BAND_EDGES)])
-    bar.ax.set_yticklabels(BAND_LABELS)
-    bar.set_label("success rate")
-    ax.set_xlabel("roll frequency $f_x$ (Hz)")
-    ax.set_ylabel("pitch frequency $f_y$ (Hz)")
-    ax.set_title(title or "Success rate", fontsize=10)
-    return save_png(fig, path)
+__all__ = [
+    "bandwidth_map",
+    "cop_scatter",
+    "draw_bandwidth_map",
+    "learning_curve",
+    "learning_curves",
+    "magnitude_maps",
+]
 
 
 def magnitude_maps(
@@ -105,7 +65,7 @@ def magnitude_maps(
     elif z.shape[0] >= 3 and z.shape[1] >= 3 and finite.size >= 9:
         lines = ax.contour(fx, fy, np.nan_to_num(z, nan=0.0), colors="w", linewidths=0.7)
         ax.clabel(lines, fmt="%g°", fontsize=7)
-    handles = []
+    handles: list[Artist] = []
     if not np.isfinite(z).all():
         handles.append(Patch(color="0.85", label="none: falls even at 0°"))
     if "monotonic" in cells.columns:

@@ -40,6 +40,7 @@ from harness.common.cpus import local_cpus, pin_process
 from harness.common.errors import HarnessError, ParameterError
 from harness.common.io import write_csv_atomic, write_json_atomic
 from harness.reproduce.scales import resolve_scale
+from harness.sweeps.limits import MAX_SEEDS, check_count, check_workers
 
 # A training curve's columns (controller.dqn_train) that HGP only has too, after the run's keys.
 COLUMNS = (
@@ -50,6 +51,8 @@ COLUMNS = (
     *(c for c in CURVE_COLUMNS if c not in ("epsilon", "loss", "wall_time_s")),
 )
 HYBRID, DQN_ALONE, HGP_ONLY = "HGP + DQN(λ)", "DQN(λ) alone", "HGP only"
+# Episodes of one learning run: 300 times the paper's 322 (each episode is up to 200 s).
+MAX_EPISODES = 100_000
 
 
 @dataclass(frozen=True)
@@ -256,6 +259,12 @@ def learning_sizes(
     for name, value in (("seeds", seeds), ("episodes", episodes)):
         if value is not None and value < 1:
             raise ParameterError("{" + name + "} {value!r} must be >= 1", name, value=value)
+    # Stated bounds, checked before a run list is built (``--seeds 1000000000`` would fill
+    # the memory); the paper has 40 seeds of 322 episodes.
+    if seeds is not None:
+        check_count(seeds, "seeds", MAX_SEEDS)
+    if episodes is not None:
+        check_count(episodes, "episodes", MAX_EPISODES)
     return resolve_scale(scale, SCALES, seeds=seeds, episodes=episodes)
 
 
@@ -270,6 +279,7 @@ def check_run_settings(seed: int, workers: int, out: Path) -> None:
         raise ParameterError("{seed} {value!r} must be >= 0", "seed", value=seed)
     if workers < 1:
         raise ParameterError("{workers} {value!r} must be >= 1", "workers", value=workers)
+    check_workers(workers)  # each a learner in a process of this machine
     if out.exists() and not out.is_dir():
         raise ParameterError("{out} {path!r} exists and is not a folder", "out", path=str(out))
     check_writable(out, "out")

@@ -16,8 +16,9 @@ from typing import TYPE_CHECKING
 import pandas as pd
 
 from harness.reproduce import paper
+from harness.sweeps.bisection import max_probes
 from harness.sweeps.magnitude import AXES, MagnitudeConfig, run_search
-from harness.sweeps.orchestrate import SweepOptions, SweepResult, grid_for, run_sweep
+from harness.sweeps.orchestrate import SweepOptions, SweepResult, check_size, grid_for, run_sweep
 
 if TYPE_CHECKING:
     from harness.sweeps.runner import Runner
@@ -35,7 +36,7 @@ class BandwidthScale:
     seeds: int
 
 
-# Paper: 10 seeds per cell, the fewest that resolve the 60/70/80/90 % iso-lines.
+# Paper: 10 seeds per cell, the fewest that resolve the 60/70/80/90 % levels.
 BANDWIDTH_SCALES = {
     "quick": BandwidthScale(fx="0:0.27:0.03", fy="0:0.27:0.03", seeds=2),
     "paper": BandwidthScale(fx=PAPER_GRID, fy=PAPER_GRID, seeds=10),
@@ -74,6 +75,7 @@ def run_fig8(
     from harness.reports.plots import bandwidth_map
     from harness.sweeps.bandwidth import run_full
 
+    check_size(common, [("fx", "f_x", len(fxs)), ("fy", "f_y", len(fys))])
     grid = grid_for(common, fxs, fys, magnitude, magnitude)
     config = {"fx_hz": fxs, "fy_hz": fys, "mx_deg": magnitude, "my_deg": magnitude}
 
@@ -82,9 +84,7 @@ def run_fig8(
         written = [write_csv_atomic(cells, root / "fig8.csv")]
         title = (
             f"Fig. 8, {common.controller}: success rate, $m_x$ = $m_y$ = {magnitude:g}°, "
-            f"{common.seeds_label()}\npaper (HGP + DQN(λ)): 100 % up to "
-            f"$f_y$ = {paper.BANDWIDTH_FY_MAX_HZ.value:g} Hz, "
-            f"$f_x$ = {paper.BANDWIDTH_FX_MAX_HZ.value:g} Hz"
+            f"{common.seeds_label()}"
         )
         written.append(bandwidth_map(cells, root / "fig8.png", title))
         return [root / "trials.csv", *written, root / "manifest.json"]
@@ -104,6 +104,9 @@ def run_fig9(
     from harness.common.io import write_csv_atomic
     from harness.reports.plots import magnitude_maps
 
+    # Both searches, each up to max_probes magnitudes per cell.
+    probes = len(AXES) * max_probes(search.max_deg, search.tol_deg)
+    check_size(common, [("fx", "f_x", len(fxs)), ("fy", "f_y", len(fys))], probes)
     grid = grid_for(common, fxs, fys, math.nan, math.nan)
     config = {
         "axes": list(AXES),

@@ -40,6 +40,44 @@ BANDWIDTH_FY_MAX_HZ = PaperValue(
 BANDWIDTH_FX_MAX_HZ = PaperValue(
     0.21, "Hz", "Sec. 4.2 on Fig. 8: 'while the maximum f_x was 0.21 Hz' (100 % success)"
 )
+BANDWIDTH_FY_AT_FX_0_1_HZ = PaperValue(
+    0.009,
+    "Hz",
+    "Sec. 4.2 on Fig. 8: 'With the increase of f_x, from 0 to 0.1 Hz, the f_y was decreased "
+    "significantly from 0.25 to 0.009 Hz, after which it gradually reduced to zero'",
+    "the largest f_y with 100 % success at f_x = 0.1 Hz",
+)
+BANDWIDTH_FX_AT_FY_0_009_HZ = PaperValue(
+    0.1, "Hz", "Sec. 4.2 on Fig. 8: the f_x at which the 100 % area's f_y has fallen to 0.009 Hz"
+)
+
+
+@dataclass(frozen=True)
+class PaperCurve:
+    """A curve the paper describes in words: its stated points, in order, joined by lines."""
+
+    points: tuple[tuple[float, float], ...]
+    unit: str
+    where: str
+    note: str = ""
+
+
+# The border of Fig. 8's 100 % area (its "red area") as (f_x, f_y) points from the text: f_y
+# 0.25 Hz at f_x = 0, 0.009 Hz at f_x = 0.1 Hz, then "gradually reduced to zero" by the
+# largest f_x, 0.21 Hz. Between these points the text says nothing: they are joined by lines.
+BANDWIDTH_FULL_BOUNDARY = PaperCurve(
+    (
+        (0.0, BANDWIDTH_FY_MAX_HZ.value),
+        (BANDWIDTH_FX_AT_FY_0_009_HZ.value, BANDWIDTH_FY_AT_FX_0_1_HZ.value),
+        (BANDWIDTH_FX_MAX_HZ.value, 0.0),
+    ),
+    "Hz",
+    "Sec. 4.2 on Fig. 8: 'The maximum f_y was 0.25 Hz, while the maximum f_x was 0.21 Hz ... "
+    "With the increase of f_x, from 0 to 0.1 Hz, the f_y was decreased significantly from "
+    "0.25 to 0.009 Hz, after which it gradually reduced to zero'",
+    "(f_x, f_y) points of the 100 % area's border read from the text, not off the plot; the "
+    "curve between them is not stated and is drawn as straight lines",
+)
 MAX_PITCH_DEG = PaperValue(
     38.0, "deg", "Sec. 4.2 on Fig. 9a,b: m_y 'reaches 38 deg if both frequencies are small'"
 )

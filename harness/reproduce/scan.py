@@ -16,7 +16,8 @@ import pandas as pd
 
 from harness.reproduce import paper
 from harness.sweeps.frequency import SAMPLES_PER_TRIAL, pairs, run_scan
-from harness.sweeps.orchestrate import SweepOptions, SweepResult, grid_for, run_sweep
+from harness.sweeps.limits import check_samples
+from harness.sweeps.orchestrate import SweepOptions, SweepResult, check_size, grid_for, run_sweep
 
 # The paper names 0.0333 Hz (training), 0.0588 Hz (Fig. 6: falls above it) and 0.25 Hz (the
 # top) of its 6 frequencies; 0.0833 Hz is its other training frequency (Fig. 4c); 0.125 and
@@ -75,6 +76,8 @@ def run_figure(common: SweepOptions, settings: ScanSettings) -> SweepResult:
     from harness.reproduce.plots import scan_figure, scan_title
 
     s = settings
+    trials = check_size(common, [("fx", "f_x", len(s.fxs))])  # one f_y per f_x
+    check_samples(s.samples, trials)
     fys = s.fxs if s.fy is None else [s.fy]
     grid = grid_for(common, s.fxs, fys, s.magnitude, s.magnitude)
     cells = s.cells()

@@ -35,7 +35,8 @@ import pandas as pd
 from harness.reproduce import paper
 from harness.sweeps.cells import aggregate
 from harness.sweeps.frequency import SAMPLES_PER_TRIAL
-from harness.sweeps.orchestrate import SweepOptions, SweepResult, run_sweep
+from harness.sweeps.limits import check_samples
+from harness.sweeps.orchestrate import SweepOptions, SweepResult, check_size, run_sweep
 from harness.sweeps.specs import TrialSpec
 from harness.trials.trial import CONTROL_STEP
 
@@ -298,6 +299,8 @@ def run_table(
     from harness.common.io import write_csv_atomic
     from harness.reproduce.plots import table1_figure
 
+    trials = check_size(common, [("controllers", "controllers", len(controllers))])
+    check_samples(SAMPLES_PER_TRIAL, trials)
     specs = table_specs(
         controllers, common.seeds, frequency, magnitude, common.duration, common.max_duration
     )

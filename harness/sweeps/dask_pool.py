@@ -1,10 +1,21 @@
-"""The Dask executor: trials as tasks on an existing scheduler or on a LocalCluster."""
+"""The Dask executor: trials as tasks on an existing scheduler or on a LocalCluster.
+
+A worker's death is recorded as the process executor records it: each trial the dead worker
+was running is run again (``retried``, the manifest's ``retried_after_worker_death``) and a
+warning line says so. Dask re-runs the task itself; how often a worker died under it is the
+scheduler's count of the task (``TaskState.suspicious``), read when the trial comes back.
+So that only the trial a worker was running counts, never one merely queued behind it, no
+more trials are handed to the cluster than it has threads: each worker holds one at a time,
+as each process worker does.
+"""
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import logging
 import os
+from collections.abc import Callable
 from typing import Any
 
 from distributed.diagnostics.plugin import WorkerPlugin
@@ -14,6 +25,8 @@ from harness.common.errors import ParameterError
 from harness.sweeps.executor import MAX_ATTEMPTS, Executor, lost_outcome
 from harness.sweeps.specs import TrialSpec
 from harness.sweeps.worker import Outcome, WorkOptions, error_row, run_spec
+
+log = logging.getLogger(__name__)
 
 
 class PinWorkers(WorkerPlugin):
@@ -58,6 +71,8 @@ class DaskExecutor(Executor):
         self.client: Any = None
         self.cluster: Any = None
         self._futures: dict[Any, TrialSpec] = {}
+        self._queue: collections.deque[TrialSpec] = collections.deque()
+        self._slots = max(1, workers)  # trials handed to the cluster at once: its threads
 
     def start(self) -> None:
         import dask
@@ -75,7 +90,9 @@ class DaskExecutor(Executor):
                     "{scheduler} {address!r}: cannot reach the Dask scheduler ({reason})",
                     "scheduler", address=self.address, reason=first,
                 ) from None  # fmt: skip
-            self.workers = len(self.client.scheduler_info().get("workers", {})) or self.workers
+            threads = self.client.nthreads()  # every worker (scheduler_info lists a few)
+            self.workers = len(threads) or self.workers
+            self._slots = max(1, sum(threads.values()))
             return
         settings = {
             # A trial is retried at most max_attempts times, as under the process executor.
@@ -101,37 +118,67 @@ class DaskExecutor(Executor):
             self.client.register_plugin(PinWorkers(cpus))
 
     def submit(self, spec: TrialSpec) -> None:
-        future = self.client.submit(
-            run_spec,
-            spec,
-            self.options,
-            pure=False,
-            key=f"trial-{spec.trial_id}-{os.urandom(4).hex()}",
-        )
-        self._futures[future] = spec
+        self._queue.append(spec)
+        self._fill()
+
+    def _fill(self) -> None:
+        while self._queue and len(self._futures) < self._slots:
+            spec = self._queue.popleft()
+            future = self.client.submit(
+                run_spec,
+                spec,
+                self.options,
+                pure=False,
+                key=f"trial-{spec.trial_id}-{os.urandom(4).hex()}",
+            )
+            self._futures[future] = spec
 
     def wait(self) -> list[Outcome]:
         from distributed import wait as dask_wait
         from distributed.scheduler import KilledWorker
 
+        self._fill()
         if not self._futures:
             return []
         done, _ = dask_wait(list(self._futures), return_when="FIRST_COMPLETED")
+        state = self._scheduler_state([future.key for future in done])
         out = []
         for future in done:
             spec = self._futures.pop(future)
+            deaths = state["deaths"].get(future.key, 0)
             try:
                 out.append(future.result())
+                self._count_deaths(spec, deaths, lost=False)
             except KilledWorker:
-                out.append(lost_outcome(spec, self.max_attempts))
+                out.append(lost_outcome(spec, deaths or self.max_attempts))
+                self._count_deaths(spec, deaths, lost=True)
             except Exception as exc:  # a task that could not run at all
                 row = error_row(spec, "error", f"{type(exc).__name__}: {exc}")
                 out.append(Outcome(spec, row))
+        self._slots = max(1, state["threads"] or self._slots)  # workers may come and go
+        self._fill()
         return out
+
+    def _scheduler_state(self, keys: list[Any]) -> dict[str, Any]:
+        """How often a worker died running each of ``keys``, and the cluster's threads; on
+        a scheduler that refuses to run our function, none and the threads as they were."""
+        try:
+            return self.client.run_on_scheduler(_state_of(keys))
+        except Exception:  # a scheduler without pickled functions: the rows are the same
+            return {"deaths": {}, "threads": 0}
+
+    def _count_deaths(self, spec: TrialSpec, deaths: int, lost: bool) -> None:
+        """As the process executor: each death that was followed by another run is a retry."""
+        retried = deaths - 1 if lost else deaths
+        if deaths:
+            times = "time" if deaths == 1 else "times"
+            then = "recorded as worker-lost" if lost else "run again"
+            log.warning("a dask worker died %d %s running %s; %s", deaths, times, spec, then)
+        self.retried += max(0, retried)
 
     @property
     def pending(self) -> int:
-        return len(self._futures)
+        return len(self._queue) + len(self._futures)
 
     def worker_pids(self) -> list[int]:
         from harness.sweeps.worker import worker_pid
@@ -151,3 +198,20 @@ class DaskExecutor(Executor):
                 self.cluster.close(timeout=10)
             self.cluster = None
         self._futures = {}
+        self._queue.clear()
+
+
+def _state_of(keys: list[Any]) -> Callable[..., dict[str, Any]]:
+    """A function for ``run_on_scheduler``: the deaths under each task and the threads.
+
+    A closure, so that it travels by value and the scheduler needs nothing of this package.
+    """
+
+    def state(dask_scheduler: Any = None) -> dict[str, Any]:
+        tasks = dask_scheduler.tasks
+        return {
+            "deaths": {key: tasks[key].suspicious for key in keys if key in tasks},
+            "threads": sum(ws.nthreads for ws in dask_scheduler.workers.values()),
+        }
+
+    return state

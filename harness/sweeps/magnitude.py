@@ -23,16 +23,11 @@ from dataclasses import dataclass, field
 import pandas as pd
 
 from harness.sweeps.bandwidth import Grid
+from harness.sweeps.bisection import max_probes, midpoint
 from harness.sweeps.runner import Runner
 from harness.sweeps.specs import TrialSpec
 
 AXES = ("pitch", "roll")
-DECIMALS = 10
-
-
-def max_probes(max_deg: float, tol_deg: float) -> int:
-    """Upper bound of the probes of one cell: the top, the bisection, the zero check."""
-    return 1 + max(0, math.ceil(math.log2(max_deg / tol_deg))) + 1
 
 
 @dataclass
@@ -55,7 +50,7 @@ class MagnitudeSearch:
             return None  # stands at the top of the range
         low = self.passed if self.passed is not None else 0.0
         if self.failed - low > self.tol_deg:
-            return round((low + self.failed) / 2, DECIMALS)
+            return midpoint(low, self.failed)
         if self.passed is None and 0.0 not in self.probes:
             return 0.0
         return None

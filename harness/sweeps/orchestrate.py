@@ -19,7 +19,9 @@ from pathlib import Path
 from typing import Any
 
 from harness.common.errors import HarnessError
-from harness.sweeps import ranges
+from harness.sweeps import limits, ranges
+from harness.sweeps.bisection import MIN_TOL_DEG, max_probes
+from harness.trials.scenario import MAX_DURATION_S
 
 EXECUTORS = ("serial", "process", "dask")
 LOG_TRIALS = ("none", "failed", "all")
@@ -64,10 +66,15 @@ class SweepOptions:
             raise HarnessError(f"workers = {self.workers!r} must be >= 1")
         if self.scheduler is not None and self.executor != "dask":
             raise HarnessError("scheduler needs executor = 'dask'")
+        limits.check_seed_list(self.seeds)
+        # Workers of an existing cluster are that cluster's; local ones share this machine.
+        limits.check_workers(self.workers, local=self.scheduler is None)
         if self.duration is not None:
             self.duration = ranges.positive(float(self.duration), "duration")
         self.max_duration = ranges.positive(float(self.max_duration), "max_duration")
+        limits.check_seconds(self.max_duration, "max_duration", MAX_DURATION_S)
         self.connect_timeout = ranges.positive(float(self.connect_timeout), "connect_timeout")
+        limits.check_seconds(self.connect_timeout, "connect_timeout", limits.MAX_CONNECT_TIMEOUT_S)
         self.out = None if self.out is None else Path(self.out)
         self.resume = None if self.resume is None else Path(self.resume)
 
@@ -130,6 +137,18 @@ def grid_for(
     )
 
 
+def check_size(
+    options: SweepOptions, cells: Sequence[tuple[str, str, int]], probes: int = 1
+) -> int:
+    """The trials a sweep may run (``cells``: its grid's axes as (parameter, what, count);
+    ``probes``: the magnitudes a search may try per cell); refused above
+    :data:`~harness.sweeps.limits.MAX_TRIALS` before anything is built or written."""
+    factors = [*cells, ("seeds", "seeds", len(options.seeds))]
+    if probes > 1:
+        factors.append(("tol_deg", "probes", probes))
+    return limits.check_trials(factors)
+
+
 @contextlib.contextmanager
 def _sigterm_as_interrupt() -> Iterator[None]:
     """SIGTERM ends a sweep like Ctrl-C: the folder is left valid and marked interrupted."""
@@ -165,19 +184,30 @@ def run_sweep(
     from harness.sweeps.executors import make_executor
     from harness.sweeps.progress import Progress
     from harness.sweeps.runner import Runner
-    from harness.sweeps.store import SweepStore, argv_text, check_resumable, check_target
+    from harness.sweeps.store import (
+        SweepStore,
+        argv_text,
+        check_resume,
+        check_target,
+        no_space,
+        no_space_error,
+    )
     from harness.sweeps.worker import WorkOptions
+    from harness.trials.trial import check_controllers
 
     config = {**options.config(), **config}
+    # what every trial's start would refuse (ik = 2, a missing table): one error, no folder
+    check_controllers(options.controller)
     root, resuming = check_target(options.out, options.resume)
     check_writable(root, "resume" if resuming else "out")
     if resuming:
-        check_resumable(root, command, config)
+        check_resume(root, command, config)  # the manifest and the tables, before any start
     work = WorkOptions(log_trials=options.log_trials, cop_samples=cop_samples)
     executor = make_executor(
         options.executor, options.workers, work, options.scheduler, options.connect_timeout
     )
     aborted = True
+    store = None
     try:
         executor.start()  # an unreachable scheduler fails here, before the folder is touched
         if resuming:
@@ -203,9 +233,18 @@ def run_sweep(
                 raise
             except BaseException as exc:
                 progress.close()
+                if no_space(exc):
+                    store.record_no_space(runner.summary())
+                    raise no_space_error(root, store, resuming) from None
                 store.end_run("failed", {**runner.summary(), "error": repr(exc)})
                 raise
             store.end_run("complete", runner.summary())
+    except OSError as exc:  # the disk filled while the folder was made or opened
+        if not no_space(exc):
+            raise
+        if store is not None:
+            store.record_no_space({})
+        raise no_space_error(root, store, resuming) from None
     finally:
         if aborted:
             executor.close(abort=True)
@@ -257,6 +296,8 @@ def bandwidth(
     mx, my = one_magnitude(mx, "mx"), one_magnitude(my, "my")
     if coarse_step < 1:
         raise HarnessError(f"coarse_step = {coarse_step!r} must be >= 1")
+    limits.check_count(coarse_step, "coarse_step", limits.MAX_COARSE_STEP)
+    check_size(options, [("fx", "f_x", len(fxs)), ("fy", "f_y", len(fys))])
     grid = grid_for(options, fxs, fys, mx, my)
     config: dict[str, Any] = {
         "fx_hz": fxs, "fy_hz": fys, "mx_deg": mx, "my_deg": my, "adaptive": adaptive
@@ -310,6 +351,7 @@ def magnitude(
         raise HarnessError(f"axis = {axis!r}; allowed: {', '.join(AXES)}")
     fxs, fys = frequency_list(fx, "fx"), frequency_list(fy, "fy")
     other, tol, top = search_magnitudes(other_deg, tol_deg, max_deg)
+    check_size(options, [("fx", "f_x", len(fxs)), ("fy", "f_y", len(fys))], max_probes(top, tol))
     search = MagnitudeConfig(axis=axis, other_deg=other, tol_deg=tol, max_deg=top)
     grid = grid_for(options, fxs, fys, math.nan, math.nan)
     config = {
@@ -359,6 +401,11 @@ def search_magnitudes(
     except ValueError:
         raise HarnessError(f"{tol_name} = {tol!r} is not a number") from None
     tol_deg = ranges.positive(tol_deg, tol_name, "deg")
+    if tol_deg < MIN_TOL_DEG:
+        raise HarnessError(
+            f"{tol_name} {tol_deg:g} is too fine; at least {MIN_TOL_DEG:g} deg (the bisection "
+            "rounds its magnitudes to 1e-10 deg)"
+        )
     top_deg = one_magnitude(top, top_name)
     if top_deg <= 0:
         raise HarnessError(f"{top_name} {top_deg:g} must be > 0 (at most {MAX_MAGNITUDE_DEG:g})")
@@ -385,12 +432,20 @@ def frequency_scan(
     from harness.sweeps.frequency import pairs, run_scan
 
     fxs = frequency_list(fx, "fx")
-    same = fy is None or (isinstance(fy, str) and fy.strip().lower() == "same")
-    fys = None if same else frequency_list(fy, "fy")  # type: ignore[arg-type]
+    if isinstance(fy, str):  # text as on the command line, `same` included
+        fys = ranges.scan_frequencies(fy, "fy")
+    else:
+        fys = None if fy is None else frequency_list(fy, "fy")
+    same = fys is None
     mx, my = one_magnitude(mx, "mx"), one_magnitude(my, "my")
     if samples < 1:
         raise HarnessError(f"samples = {samples!r} must be >= 1")
     cells = pairs(fxs, fys)
+    if fys is None:  # f_y = f_x: one cell per frequency
+        trials = check_size(options, [("fx", "f_x", len(fxs))])
+    else:
+        trials = check_size(options, [("fx", "f_x", len(fxs)), ("fy", "f_y", len(fys))])
+    limits.check_samples(samples, trials)
     grid = grid_for(options, fxs, fys or fxs, mx, my)
     config = {
         "fx_hz": fxs,
@@ -422,6 +477,7 @@ __all__ = [
     "SweepOptions",
     "SweepResult",
     "bandwidth",
+    "check_size",
     "frequency_scan",
     "grid_for",
     "magnitude",

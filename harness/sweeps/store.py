@@ -2,25 +2,32 @@
 
 ``trials.csv`` is the sweep's memory. Each finished trial is appended as one whole CSV line
 (formatted by pandas, written with one ``write`` call and flushed), so that a killed run
-leaves every finished trial on disk. Resuming reads it back, drops a last line that a crash
-cut short, keeps the first row of any trial id seen twice, and hands the rows to the sweep as
-results already known: the sweep asks for the same trials again and only the missing ones
-run. At the end the table is rewritten sorted (atomically), so that its order does not depend
-on which worker finished first.
+leaves every finished trial on disk. Resuming first checks the folder against its manifest
+(:mod:`harness.sweeps.tables`: a file, line or value this sweep did not write refuses the
+resume with the folder unchanged), then drops a last line that a crash cut short and hands
+the rows to the sweep as results already known: the sweep asks for the same trials again and
+only the missing ones run. At the end the table is rewritten sorted (atomically), so that its
+order does not depend on which worker finished first.
+
+A full disk ends the sweep in order (:meth:`SweepStore.record_no_space`): the temporary files
+of unfinished writes are removed, the manifest says ``disk-full``, and the folder resumes
+once there is space again.
 """
 
 from __future__ import annotations
 
 import contextlib
 import datetime as _dt
+import errno
 import fcntl
 import io
 import json
 import os
 import platform
+import shutil
 import subprocess
 import sys
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
@@ -29,7 +36,7 @@ from typing import Any
 import pandas as pd
 
 from harness.common.errors import HarnessError, ParameterError
-from harness.common.io import write_csv_atomic, write_json_atomic
+from harness.common.io import write_bytes_atomic, write_csv_atomic, write_json_atomic
 from harness.sweeps.worker import FORMER_SAMPLE_NAMES, SAMPLE_COLUMNS, TRIAL_COLUMNS
 
 TRIALS = "trials.csv"
@@ -123,10 +130,25 @@ def check_target(out: Path | None, resume: Path | None) -> tuple[Path, bool]:
 
 
 def read_manifest(root: Path) -> dict[str, Any]:
+    """The manifest of ``root``, refused unless it is a JSON object of a sweep's fields."""
+    path = root / MANIFEST
     try:
-        return json.loads((root / MANIFEST).read_text())
-    except (OSError, ValueError) as exc:
-        raise HarnessError(f"{root / MANIFEST}: cannot read the manifest ({exc})") from None
+        manifest = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:  # UnicodeDecodeError is a ValueError
+        reason = " ".join(str(exc).split())
+        raise HarnessError(f"{path}: cannot read the manifest ({reason})") from None
+    shapes = {"command": (str, "string"), "config": (dict, "object"), "seeds": (list, "array"),
+              "runs": (list, "array")}  # fmt: skip
+    if not isinstance(manifest, dict):
+        raise HarnessError(f"{path}: not a sweep's manifest (a JSON object)")
+    for key, (kind, name) in shapes.items():
+        if not isinstance(manifest.get(key), kind):
+            raise HarnessError(
+                f"{path}: {key!r} is missing or not a JSON {name}; not a sweep's manifest"
+            )
+    if not all(isinstance(run, dict) for run in manifest["runs"]):
+        raise HarnessError(f"{path}: 'runs' holds something other than objects")
+    return manifest
 
 
 def check_resumable(root: Path, command: str, config: Mapping[str, Any]) -> dict[str, Any]:
@@ -147,6 +169,81 @@ def check_resumable(root: Path, command: str, config: Mapping[str, Any]) -> dict
                 path=str(root), key=key, old=old.get(key), new=new.get(key),
             )  # fmt: skip
     return manifest
+
+
+def check_resume(root: Path, command: str, config: Mapping[str, Any]) -> dict[str, Any]:
+    """The manifest of ``root`` once the folder has been checked for a resume of this
+    command and config: the manifest, trials.csv and cop_samples.csv (reads only)."""
+    from harness.sweeps.tables import check_samples, check_trials
+
+    manifest = check_resumable(root, command, config)
+    for name, folder in ((TRIALS, False), (SAMPLES, False), (LOCK, False), (LOGS, True)):
+        path = root / name
+        if path.exists() and path.is_dir() != folder:
+            kind = "a folder" if folder else "a file"
+            raise HarnessError(f"{path} is not {kind}; not a sweep's folder (resume refused)")
+    trials = check_trials(root / TRIALS, manifest)
+    if (root / SAMPLES).is_file():
+        check_samples(root / SAMPLES, set(trials.raw["trial_id"]))
+    return manifest
+
+
+def no_space(exc: BaseException) -> bool:
+    """Whether ``exc`` says the disk (or the user's quota) is full."""
+    return isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT)
+
+
+def temporary_files(root: Path) -> list[Path]:
+    """Files of unfinished writes in a sweep's folder: the atomic writes' ``.NAME.*.tmp``
+    (:mod:`harness.common.io`) and ``.NAME.tmp.png`` (:mod:`harness.common.figures`)."""
+    found = []
+    for folder in (root, root / LOGS):
+        if folder.is_dir():
+            found += [
+                p
+                for p in folder.iterdir()
+                if p.name.startswith(".") and (p.name.endswith(".tmp") or ".tmp." in p.name)
+            ]
+    return sorted(found)
+
+
+def free_space(path: Path) -> str:
+    """The space left where ``path`` is, in words (``12.5 MiB``)."""
+    try:
+        free = float(shutil.disk_usage(path).free)
+    except OSError:
+        return "unknown"
+    for unit in ("B", "KiB", "MiB", "GiB"):
+        if free < 1024 or unit == "GiB":
+            return f"{free:.0f} {unit}" if unit == "B" else f"{free:.1f} {unit}"
+        free /= 1024
+    return f"{free:.1f} GiB"  # pragma: no cover - the loop returns
+
+
+def no_space_error(root: Path, store: SweepStore | None, resuming: bool) -> HarnessError:
+    """The one line of a sweep stopped by a full disk: the folder, the space, what to do
+    (``store`` None: the folder could not even be opened)."""
+    free = free_space(root if root.exists() else root.parent)
+    if store is None and not resuming:  # nothing was kept (SweepStore.create cleans up)
+        return ParameterError(
+            "{path}: no space left on the device ({free} free); nothing was written; free "
+            "some space and run the command again", path=str(root), free=free,
+        )  # fmt: skip
+    n = len(store.known) if store is not None else None
+    recorded = "its trials" if n is None else f"{n} trial" + ("" if n == 1 else "s")
+    return ParameterError(
+        "{path}: no space left on the device ({free} free); the sweep stopped with {recorded} "
+        "recorded, its temporary files removed; free some space and continue it with "
+        "{resume} {path}", "resume", path=str(root), free=free, recorded=recorded,
+    )  # fmt: skip
+
+
+def _overwrite(path: Path, text: str) -> None:
+    """Write ``text`` over ``path`` in place: on a full disk the file's own blocks are all the
+    space there is (not atomic, so only when an atomic write cannot be made)."""
+    with open(path, "r+") as f:
+        f.write(text)
+        f.truncate()
 
 
 def _repair_tail(path: Path) -> None:
@@ -202,12 +299,14 @@ class SweepStore:
     _trials: Any = None
     _samples: Any = None
     _lock: Any = None
+    _run_started: bool = False  # this invocation's run is the manifest's last
 
     # ---- opening ---------------------------------------------------------------------------
     @classmethod
     def create(
         cls, root: Path, command: str, config: Mapping[str, Any], seeds: list[int], argv: str
     ) -> SweepStore:
+        made = not root.exists()
         root.mkdir(parents=True, exist_ok=True)
         manifest = {
             "command": command,
@@ -222,12 +321,22 @@ class SweepStore:
             "runs": [],
         }
         store = cls(root, manifest)
-        store._open()
+        try:
+            store._open()
+        except OSError:  # a full disk, say: leave no half-made folder that --out would refuse
+            store.close()
+            for path in [root / LOCK, root / TRIALS, *temporary_files(root)]:
+                with contextlib.suppress(OSError):
+                    path.unlink(missing_ok=True)
+            if made:
+                with contextlib.suppress(OSError):
+                    root.rmdir()
+            raise
         return store
 
     @classmethod
     def resume(cls, root: Path, command: str, config: Mapping[str, Any]) -> SweepStore:
-        manifest = check_resumable(root, command, config)
+        manifest = check_resume(root, command, config)  # before the first byte is changed
         store = cls(root, manifest)
         store._open()
         return store
@@ -239,6 +348,8 @@ class SweepStore:
         except OSError:
             self._lock.close()
             raise HarnessError(f"{str(self.root)!r} is being written by another sweep") from None
+        for tmp in temporary_files(self.root):  # left by a run that was killed or ran out of space
+            tmp.unlink(missing_ok=True)
         trials, samples = self.root / TRIALS, self.root / SAMPLES
         _repair_tail(trials)
         _repair_tail(samples)
@@ -270,7 +381,7 @@ class SweepStore:
         return f
 
     # ---- writing ---------------------------------------------------------------------------
-    def append(self, row: Mapping[str, Any], samples: list[Mapping[str, Any]] = ()) -> None:
+    def append(self, row: Mapping[str, Any], samples: Sequence[Mapping[str, Any]] = ()) -> None:
         """Record one finished trial: its samples first, then its row (one whole line)."""
         if samples:
             if self._samples is None:
@@ -282,27 +393,44 @@ class SweepStore:
         self.known[str(row["trial_id"])] = dict(row)
 
     def write_log(self, trial_id: str, data: bytes) -> Path:
-        path = self.root / LOGS / f"{trial_id}.mcap"
-        path.parent.mkdir(exist_ok=True)
-        tmp = path.with_name(f".{path.name}.tmp")
-        tmp.write_bytes(data)
-        os.replace(tmp, path)
-        return path
+        # Whole or absent: a write cut short (a full disk) leaves no temporary file behind.
+        return write_bytes_atomic(data, self.root / LOGS / f"{trial_id}.mcap")
 
-    def save_manifest(self) -> None:
-        write_json_atomic(self.manifest, self.root / MANIFEST)
+    def save_manifest(self, in_place: bool = False) -> None:
+        """Write the manifest atomically; ``in_place``: over the old one if the disk is too
+        full for a new file."""
+        try:
+            write_json_atomic(self.manifest, self.root / MANIFEST)
+        except OSError as exc:
+            if not (in_place and no_space(exc) and (self.root / MANIFEST).is_file()):
+                raise
+            text = json.dumps(self.manifest, indent=2, sort_keys=True, default=str) + "\n"
+            _overwrite(self.root / MANIFEST, text)
 
     def start_run(self, info: Mapping[str, Any]) -> None:
         self.manifest["runs"].append({"start_time": now(), **info})
+        self._run_started = True
         self.save_manifest()
 
-    def end_run(self, status: str, info: Mapping[str, Any] | None = None) -> None:
-        run = self.manifest["runs"][-1] if self.manifest["runs"] else {}
+    def end_run(
+        self, status: str, info: Mapping[str, Any] | None = None, in_place: bool = False
+    ) -> None:
+        run = self.manifest["runs"][-1] if self._run_started else {}
         run.update({"end_time": now(), "status": status, **(info or {})})
         self.manifest["status"] = status
         self.manifest["end_time"] = run["end_time"]
         self.manifest["trials"] = len(self.known)
-        self.save_manifest()
+        self.save_manifest(in_place)
+
+    def record_no_space(self, info: Mapping[str, Any]) -> None:
+        """The disk is full: stop writing, remove what was half-written, and say so in the
+        manifest (written over the old one if need be). Never raises: the caller reports."""
+        self._close_files()  # their buffers may still reach the disk once space is freed
+        for tmp in temporary_files(self.root):
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+        with contextlib.suppress(OSError):
+            self.end_run("disk-full", {**info, "error": "no space left on the device"}, True)
 
     # ---- reading ---------------------------------------------------------------------------
     def trials(self) -> pd.DataFrame:

@@ -30,9 +30,10 @@ from typing import TypeAlias
 import numpy as np
 import pandas as pd
 
+from harness.common import bounds
 from harness.common.cache import cache_dir
 from harness.common.errors import HarnessError
-from harness.cosim.component import Component, Status
+from harness.cosim.component import Component, Status, check_component_parameters
 from harness.cosim.master import Master, RunResult
 from harness.cosim.spec import spec_ports
 from harness.robot.nao import FSRS, JOINTS
@@ -95,7 +96,14 @@ def with_parameters(controller: str, **parameters: float | None) -> str:
     values.update({k: float(v) for k, v in parameters.items() if v is not None})
     if not values:
         return name
-    return f"{name}[{';'.join(f'{k}={v:g}' for k, v in values.items())}]"
+    return f"{name}[{';'.join(f'{k}={_number_text(v)}' for k, v in values.items())}]"
+
+
+def _number_text(value: float) -> str:
+    # The short form where it reads back as the same number, else all its digits: the
+    # string is what runs (a trial re-reads it), so ki_pitch=12.3456789 must stay that.
+    short = f"{value:g}"
+    return short if float(short) == value else repr(value)
 
 
 def make_controller(controller: str, name: str = "controller") -> Component:
@@ -111,6 +119,47 @@ def make_controller(controller: str, name: str = "controller") -> Component:
                 f"{', '.join(sorted(known))}"
             )
     return component
+
+
+def check_controller(controller: str, step: float | None = CONTROL_STEP) -> None:
+    """Refuse, with one line, a controller (``NAME[key=value;...]`` or an FMU path) that
+    would not start with these parameters at communication step ``step`` (s; None: not
+    known, as for an exported FMU).
+
+    The one check that every command and library function running or exporting a
+    controller makes before it creates or replaces any output: the controller is built once
+    (a registered one reads its table, weights or model; an FMU only its modelDescription,
+    nothing is instantiated), and its bracket parameters are checked against what it
+    declares (:meth:`~harness.cosim.component.Component.check_parameters`: each port's type
+    and range, and what its class adds, e.g. a decision interval of whole steps, the IK
+    family of its table). The run checks them again when it starts.
+    """
+    component = _built(controller)
+    try:
+        values = split_controller(controller)[1]
+        check_component_parameters(component, values, step, f"controller {controller!r}")
+    finally:
+        component.terminate()
+
+
+def check_controllers(controllers: str, step: float | None = CONTROL_STEP) -> None:
+    """:func:`check_controller` of each controller of a sweep's ``controller``: one, or
+    several joined by ``,`` (``harness reproduce table1``'s)."""
+    for controller in controllers.split(","):
+        check_controller(controller, step)
+
+
+def _built(controller: str) -> Component:
+    """:func:`make_controller`, whose every failure is one line (a plug-in's too)."""
+    try:
+        return make_controller(controller)
+    except HarnessError:
+        raise
+    except Exception as exc:
+        raise HarnessError(
+            f"controller {controller!r} cannot be created: {type(exc).__name__}: "
+            f"{' '.join(str(exc).split())}"
+        ) from None
 
 
 def _new_controller(controller: str, name: str) -> Component:
@@ -165,6 +214,7 @@ _REFERENCE_SOURCES = (
     "harness/robot/*.py",
     "harness/cosim/master.py",
     "harness/cosim/component.py",
+    "harness/cosim/ports.py",
     "harness/cosim/spec.py",
     "harness/robot/data/*",
     "fmu_specs/plant.xml",
@@ -363,9 +413,8 @@ def summarize(
 
 
 def check_seed(seed: int) -> int:
-    if seed < 0:
-        raise HarnessError(f"seed = {seed!r} must be >= 0")
-    return seed
+    """A trial's seed: 0 to 2³¹ − 1 (:func:`harness.common.bounds.check_seed`)."""
+    return bounds.check_seed(seed)
 
 
 def run_trial(
@@ -385,6 +434,7 @@ __all__ = [
     "FSRS",
     "Trial",
     "TrialResult",
+    "check_controller",
     "desired_cop",
     "run_trial",
     "split_controller",

@@ -5,8 +5,11 @@ not extracted) and fall in three groups:
 
 * runnable: run in order, in a scratch folder laid out like the repository (``examples/``
   copied, ``tests/`` linked, ``docs/img/`` empty, so that nothing of the checkout is
-  overwritten), each expected to exit 0. ``harness evaluate`` gets ``--duration 1`` where it
-  gives no duration: the only change made to a command, to keep the test short.
+  overwritten), each expected to exit 0; then all of them again in the same folder, as a
+  user who repeats them, and again each must exit 0, and neither pass may change a file of
+  the repository's own (``examples/`` as copied, ``docs/``). ``harness evaluate`` gets
+  ``--duration 1`` where it gives no duration: the only change made to a command, to keep
+  the test short. (The README's Python API blocks run twice in ``tests/test_python_api.py``.)
 * synopses (a placeholder such as ``DIR`` or ``FILE``, ``[optional]`` parts, ``a | b``
   alternatives, ``...``): every command they name must exist and take every option they show.
 * expensive: the commands of :data:`EXPENSIVE`, by their exact text, with the reason. They
@@ -58,6 +61,7 @@ EXPENSIVE: dict[str, str] = {
 }
 SYNOPSIS = re.compile(r"\b(DIR|FILE|SYSTEM|NAME)\b|\[|\s\|\s|\.\.\.")
 SHORT_EVALUATE = ["--duration", "1"]
+PASSES = 2  # every command twice in the same folder: documented commands are safe to repeat
 
 
 def _commands(path: Path) -> list[str]:
@@ -147,19 +151,35 @@ def _runnable() -> list[tuple[str, str]]:
     ]
 
 
-def test_the_runnable_commands_run_as_written(scratch):
+def _checkout_files(root: Path) -> dict[str, bytes]:
+    """The scratch folder's copy of the repository's own files, by path: what no documented
+    command may replace (``examples/fmus/`` is built by the commands, and git-ignored)."""
+    files = {}
+    for top in ("examples", "docs"):
+        for path in sorted((root / top).rglob("*")):
+            relative = path.relative_to(root)
+            if path.is_file() and relative.parts[:2] != ("examples", "fmus"):
+                files[relative.as_posix()] = path.read_bytes()
+    return files
+
+
+def test_the_runnable_commands_run_as_written_twice(scratch):
     runnable = _runnable()
     assert any("examples/lag.toml" in c for _, c in runnable), runnable
     env = _environment()
-    for where, command in runnable:
-        args = command
-        if command.startswith("harness evaluate") and "--duration" not in command:
-            args = f"{command} {' '.join(SHORT_EVALUATE)}"
-        done = subprocess.run(
-            args, shell=True, cwd=scratch, env=env, capture_output=True, text=True, timeout=300
-        )
-        assert done.returncode == 0, (where, command, done.stdout, done.stderr)
-        assert "Traceback" not in done.stderr, (where, command, done.stderr)
+    before = _checkout_files(scratch)
+    for attempt in range(1, PASSES + 1):
+        for where, command in runnable:
+            args = command
+            if command.startswith("harness evaluate") and "--duration" not in command:
+                args = f"{command} {' '.join(SHORT_EVALUATE)}"
+            done = subprocess.run(
+                args, shell=True, cwd=scratch, env=env, capture_output=True, text=True,
+                timeout=300,
+            )  # fmt: skip
+            assert done.returncode == 0, (attempt, where, command, done.stdout, done.stderr)
+            assert "Traceback" not in done.stderr, (attempt, where, command, done.stderr)
+        assert _checkout_files(scratch) == before, f"pass {attempt} changed the repository's files"
 
 
 def test_the_readme_system_file_is_the_example_file():

@@ -73,7 +73,7 @@ def _profile(tmp_path, text):
         (["--mx", "75"], "mx = 75 deg"),
         (["--my", "inf"], "my = inf"),
         (["--duration", "-1"], "duration = -1.0"),
-        (["--seed", "-3"], "seed = -3"),
+        (["--seed", "-3"], "--seed -3 must be >= 0"),
     ],
 )
 def test_evaluate_bad_options_are_one_line_errors(tmp_path, args, fragment):

@@ -507,7 +507,7 @@ def test_fmu_without_a_binary_for_this_platform(fmu_files, tmp_path):
             ["'qd_ap' has unit 'deg/s'", "requires 'rad/s'"],
         ),
         (
-            lambda x: x.replace('<Integer start="0" />', '<Real start="0.0" />'),
+            lambda x: x.replace('<Integer start="0" min="0" />', '<Real start="0.0" />'),
             ["'seed' is Real", "requires Integer"],
         ),
     ],

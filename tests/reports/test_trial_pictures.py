@@ -128,7 +128,7 @@ def test_replay_bad_input_is_one_line_and_writes_nothing(fallen, tmp_path):
     junk = tmp_path / "junk.mcap"
     junk.write_bytes(b"this is not an mcap file at all" * 10)
     assert_one_line_error(run_harness("replay", str(junk), "--out", str(gif)),
-                          "is not a readable MCAP trial log")  # fmt: skip
+                          "is not an MCAP file")  # fmt: skip
     # a log without the 3-D scene (no poses in the time series)
     frame = pd.read_csv(out / "timeseries.csv")
     plain = tmp_path / "plain.mcap"

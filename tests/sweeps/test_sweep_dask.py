@@ -1,7 +1,8 @@
 """Sweeps on a real Dask LocalCluster (worker processes on loopback), against serial runs.
 
 * the same seeds give the same rows as the serial executor;
-* a worker killed mid-sweep: its trials are re-run elsewhere, every trial is recorded once;
+* a worker killed mid-sweep: its trial is re-run elsewhere, every trial is recorded once, and
+  the death is counted (``retried_after_worker_death``) with a warning line;
 * the whole sweep (CLI, its own LocalCluster) killed with SIGKILL, then resumed: every trial
   exactly once, and the resumed rows are those of an uninterrupted run.
 """
@@ -82,9 +83,10 @@ def test_a_worker_killed_mid_sweep_has_its_trials_rerun(cluster, tmp_path, seria
         "--quiet", "--out", str(out),
     )  # fmt: skip
     wait_for_rows(out, 2, proc)
-    pids = sorted(client.run(os.getpid).values())
+    pids = client.run(os.getpid)
     assert len(pids) == 2
-    os.kill(pids[0], signal.SIGKILL)  # the nanny starts a new worker; the scheduler re-runs
+    busy = next(w for w, keys in client.processing().items() if keys)  # one trial at a time
+    os.kill(pids[busy], signal.SIGKILL)  # the nanny starts a new worker; the scheduler re-runs
     _, stderr = proc.communicate(timeout=300)
     assert proc.returncode == 0, stderr
     assert count_rows(out) == 12  # rewritten sorted at the end: every trial once
@@ -92,9 +94,46 @@ def test_a_worker_killed_mid_sweep_has_its_trials_rerun(cluster, tmp_path, seria
     assert trials["trial_id"].is_unique
     assert (trials["status"] == "ok").all()
     assert trials.equals(serial_standing)
+    # The death is recorded as under the process executor: counted, and one warning line.
+    run = json.loads((out / "manifest.json").read_text())["runs"][0]
+    assert run["retried_after_worker_death"] == 1
+    warnings = [line for line in stderr.splitlines() if "a dask worker died" in line]
+    assert len(warnings) == 1 and "; run again" in warnings[0], stderr
     # the nanny restarts the killed worker (it imports the plant again: slow on a busy machine)
     client.wait_for_workers(2, timeout=300)
-    assert pids[0] not in client.run(os.getpid).values()
+    assert pids[busy] not in client.run(os.getpid).values()
+
+
+def test_a_killed_dask_worker_has_only_its_trial_retried(cluster):
+    """As tests/sweeps/test_sweep_process.py's: the trial the dead worker ran, once."""
+    from harness.sweeps.dask_pool import DaskExecutor
+    from harness.sweeps.specs import TrialSpec
+    from harness.sweeps.worker import WorkOptions
+
+    _, client = cluster
+    client.wait_for_workers(2, timeout=300)
+    # The first trial is short, the second long: its worker is still at it when killed.
+    specs = [TrialSpec(0.1, 0.05, 8.0, 8.0, seed, "hold", duration=d)
+             for seed, d in enumerate([0.5, 8.0, 1.0, 1.0, 1.0])]  # fmt: skip
+    executor = DaskExecutor(2, WorkOptions(), address=client.scheduler.address)
+    done = []
+    with executor:
+        for seed in (10, 11):  # one trial on each worker first: both have built their loop
+            executor.submit(TrialSpec(0.1, 0.05, 8.0, 8.0, seed, "hold", duration=0.2))
+        while executor.pending:
+            executor.wait()
+        for spec in specs:
+            executor.submit(spec)
+        assert executor.pending == 5
+        done += executor.wait()
+        victim = next(p for p in executor.worker_pids() if p != done[0].pid)
+        os.kill(victim, signal.SIGKILL)
+        while executor.pending:
+            done += executor.wait()
+    assert sorted(o.spec for o in done) == sorted(specs)  # every trial, once
+    assert all(o.row["status"] == "ok" for o in done)
+    assert executor.retried == 1
+    client.wait_for_workers(2, timeout=300)
 
 
 def test_a_sweep_killed_with_sigkill_resumes_with_every_trial_once(tmp_path, serial_standing):

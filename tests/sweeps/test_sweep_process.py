@@ -18,7 +18,8 @@ from harness.sweeps.progress import Progress
 from harness.sweeps.runner import Runner
 from harness.sweeps.specs import TrialSpec
 from harness.sweeps.store import SweepStore
-from harness.sweeps.worker import TRIAL_COLUMNS, WorkOptions
+from harness.sweeps.tables import TableError
+from harness.sweeps.worker import TRIAL_COLUMNS, WorkOptions, error_row
 
 
 def standing_specs(n: int) -> list[TrialSpec]:
@@ -61,13 +62,11 @@ def test_a_trial_that_raises_is_recorded_and_the_sweep_goes_on(tmp_path):
     assert sorted(table["status"]) == ["error", "ok"]
 
 
-def test_a_torn_last_row_is_dropped_and_duplicates_kept_once(tmp_path):
+def test_a_torn_last_row_is_dropped_and_a_duplicate_refused(tmp_path):
     root = tmp_path / "s"
     store = SweepStore.create(root, "test", {"x": 1}, [0], "test")
     spec = standing_specs(1)[0]
-    row = dict.fromkeys(TRIAL_COLUMNS, 0.0) | {"trial_id": spec.trial_id, "status": "ok"}
-    store.append(row)
-    store.append(row)  # a trial recorded twice (by two runs on the same folder, say)
+    store.append(error_row(spec, "error", "a row of the sweep"))
     store.close()
     with open(root / "trials.csv", "a") as f:
         f.write("hold_fx0.2_fy0.2_mx8_my8_s0,fx=0.2Hz fy")  # a write cut by a crash
@@ -75,7 +74,12 @@ def test_a_torn_last_row_is_dropped_and_duplicates_kept_once(tmp_path):
     with again:
         assert list(again.known) == [spec.trial_id]
         assert len(again.trials()) == 1
+        again.append(error_row(spec, "error", "the same trial again"))  # never done by a run
     assert (root / "trials.csv").read_text().endswith("\n")
+    with pytest.raises(
+        TableError, match=r"trials.csv line 3, column trial_id: .* is there already"
+    ):
+        SweepStore.resume(root, "test", {"x": 1})
 
 
 def test_ctrl_c_leaves_a_valid_partial_result_that_resumes(tmp_path):
