@@ -27,6 +27,7 @@ within both the NAO tables and the URDF the plant is built from (:data:`LIMITS`)
 
 from __future__ import annotations
 
+import math
 from functools import cache
 
 import numpy as np
@@ -134,6 +135,7 @@ class AnkleOffset:
     def __init__(self, family: int = IKFamily.PARALLEL) -> None:
         self.value = np.zeros(2)
         self.limits = offset_limits(family)
+        self._bounds = [(float(lo), float(hi)) for lo, hi in self.limits]
 
     def reset(self) -> None:
         self.value[:] = 0.0
@@ -154,10 +156,21 @@ class AnkleOffset:
         contact forces). At rates up to BRAKE_ZONE/BRAKE_TIME (1 rad/s, the largest action
         per 0.1 s) the brake is continuous; farther out a change passes unchanged.
         """
-        lo, hi = self.limits[:, 0], self.limits[:, 1]
         k = min(1.0, h / BRAKE_TIME)
-        down = np.where(self.value - lo < BRAKE_ZONE, k * (lo - self.value), -np.inf)
-        up = np.where(hi - self.value < BRAKE_ZONE, k * (hi - self.value), np.inf)
-        step = np.clip(change, down, up)
-        np.clip(self.value + step, lo, hi, out=self.value)
-        return self.value
+        value = self.value
+        # Axis by axis in floats: what NumPy's where and clip did on the two-element arrays,
+        # value for value, without their cost per call (every servo step of a controller).
+        for i, (lo, hi) in enumerate(self._bounds):
+            x = float(value[i])
+            down = k * (lo - x) if x - lo < BRAKE_ZONE else -math.inf
+            up = k * (hi - x) if hi - x < BRAKE_ZONE else math.inf
+            value[i] = _clip(x + _clip(float(change[i]), down, up), lo, hi)
+        return value
+
+
+def _clip(x: float, lo: float, hi: float) -> float:
+    """``np.clip`` of one float: NaN passes, and a bound wins a tie (as NumPy's does)."""
+    if x != x:
+        return x
+    x = x if x > lo else lo
+    return x if x < hi else hi

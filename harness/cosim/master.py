@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 from harness.common.errors import HarnessError
 from harness.cosim.algorithms import ALGORITHMS as SCHEMES
-from harness.cosim.algorithms import Stage, make_stages, settle_initial_values
+from harness.cosim.algorithms import Stage, StepPlan, make_stages, settle_initial_values
 from harness.cosim.component import (
     Causality,
     Component,
@@ -130,6 +130,7 @@ class Master:
         self._order: list[str] = []
         self._stages: list[Stage] = []
         self._init_stages: list[Stage] = []
+        self._plan: StepPlan | None = None  # what a step does, looked up once per run
         self._stop_getters: list[tuple[str, Callable[[], list[Value]]]] = []
         self._ended: RunResult | None = None
         self._position: tuple[int, int] | None = None  # None until a run is started
@@ -359,6 +360,9 @@ class Master:
                     failed_initialization(self.start, Status.ERROR, f"{type(exc).__name__}: {exc}")
                 )
         self._initialized = False  # a new run needs a new initialisation (or a reset)
+        # Once per run, not per advance() (an environment's every decision): the exchange at a
+        # step's start (Jacobi), then per component its moves and step (Gauss-Seidel).
+        self._plan = SCHEMES[self.algorithm].step_plan(self._stages)
         self._events_left = [e for e in self.events if e.time > self.start]
         self._event_index = 0
         self._position = (0, 0)
@@ -392,7 +396,7 @@ class Master:
         """Continue a started run up to step ``until_step`` (default: the stop time), and
         within that step up to (not including) the component at ``until_stage`` of
         :attr:`order`; the result if the run ended on the way, else None."""
-        if self._position is None:
+        if self._position is None or self._plan is None:
             raise HarnessError("advance() needs a started run: call start_run() first")
         if self._ended is not None:
             return self._ended
@@ -410,11 +414,8 @@ class Master:
         has_stop = bool(self._stop_getters)
         tolerance = 1e-9 * h
         components = self.components
-        # What each step does, looked up once: the scheme's exchange at the start of a step
-        # (Jacobi: every transfer reads the values of t first), then per component the moves
-        # into it and its step (Gauss-Seidel: its inputs just before it steps).
-        plan = SCHEMES[self.algorithm].step_plan(self._stages)
-        exchange, steps = plan.exchange, plan.steps
+        # What each step does, looked up once per run (start_run, where the plan is made).
+        exchange, steps = self._plan.exchange, self._plan.steps
         warning = int(Status.WARNING)
         records = [o.record for o in recording]
         # The shortened last step, if any (n == -1 never happens).

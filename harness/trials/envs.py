@@ -40,6 +40,8 @@ import numpy as np
 from gymnasium import spaces
 
 from harness.common.errors import HarnessError
+from harness.trials.reward import REWARD_FALL
+from harness.trials.reward import reward as state_reward
 
 if TYPE_CHECKING:
     from harness.cosim.master import Master, RunResult
@@ -113,8 +115,10 @@ class PlatformBalanceEnv(gym.Env[np.ndarray, Action]):
         cpu: int | None = None,
     ) -> None:
         from controller.discrete import DECISION_INTERVAL, decision_steps
+        from controller.dqn_observation import STATE_SCALE
         from controller.external import ExternalActionController
-        from harness.trials.trial import CONTROL_STEP, Trial
+        from controller.ik import ACTION_LIMIT, ACTIONS
+        from harness.trials.trial import CONTROL_STEP, STATE_PORTS, Trial
 
         if action_space not in ACTION_SPACES:
             raise HarnessError(
@@ -159,9 +163,15 @@ class PlatformBalanceEnv(gym.Env[np.ndarray, Action]):
         self.trial.controller = ExternalActionController(name="controller")
         self.trial.controller_parameters = parameters
         self.controller = self.trial.controller
+        # What every step reads, looked up once (a step is a decision, as often as every
+        # other 10 ms step): the sensors' state ports and the actions.
+        self._read_state = self.trial.sensors.make_getter(list(STATE_PORTS))
+        self._read_cop_valid = self.trial.sensors.make_getter(["cop_valid"])
+        self._actions = ACTIONS
+        self._action_limit = ACTION_LIMIT
+        self._center = np.zeros(6)  # the scaled observation's centre: the desired CoP
+        self._scale = STATE_SCALE
         if action_space == "discrete":
-            from controller.ik import ACTIONS
-
             self.action_space: spaces.Space = spaces.Discrete(len(ACTIONS))
         else:
             self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
@@ -222,6 +232,8 @@ class PlatformBalanceEnv(gym.Env[np.ndarray, Action]):
         # With a seed, the trial of `harness evaluate --seed`; else one drawn from the
         # environment's generator, so a seeded sequence of resets is reproducible.
         self.trial_seed = int(seed) if seed is not None else int(self.np_random.integers(2**31))
+        # Any seed >= 0: training draws its episodes' seeds from the full 32-bit range
+        # (controller.dqn_train.episode_seed), which the native components take as they are.
         if self.trial_seed < 0:
             raise HarnessError(f"seed = {seed!r} must be >= 0")
         master, _ = self.trial.build(self.scenario, self.trial_seed)
@@ -241,6 +253,7 @@ class PlatformBalanceEnv(gym.Env[np.ndarray, Action]):
         from harness.trials.trial import desired_cop
 
         self._cop_desired = desired_cop(self.trial.step)
+        self._center = np.array([*self._cop_desired, 0.0, 0.0, 0.0, 0.0])
         self.episodes += 1
         self._done = False
         self._next_decision = 0
@@ -276,13 +289,13 @@ class PlatformBalanceEnv(gym.Env[np.ndarray, Action]):
                 self._finish(ended)
                 raise HarnessError(f"trial failed: {ended.reason}: {ended.message}")
             fallen = bool(self.trial.plant.get_value("fallen"))
-        from harness.trials.reward import REWARD_FALL, rewards
-
         if fallen:
             reward = REWARD_FALL
         else:
+            # rewards() of this one state, in floats (harness.trials.reward.reward)
             x_d, y_d = self._cop_desired
-            reward = float(rewards(state[0] - x_d, state[1] - y_d, state[3], state[5], False))
+            cop_x, cop_y, _, qd_ap, _, qd_ar = state.tolist()
+            reward = state_reward(cop_x - x_d, cop_y - y_d, qd_ap, qd_ar)
         self._return += reward
         self._decisions += 1
         time_s = self.master.start + self.master.position[0] * self.master.step
@@ -301,27 +314,23 @@ class PlatformBalanceEnv(gym.Env[np.ndarray, Action]):
 
     # ---- inside ---------------------------------------------------------------------------------
     def _change(self, action: Action) -> np.ndarray:
-        from controller.ik import ACTION_LIMIT, ACTIONS
-
+        actions = self._actions
         if self.action_kind == "discrete":
             index = int(action)
-            if not 0 <= index < len(ACTIONS):
-                raise HarnessError(f"action {action!r} is not within 0 to {len(ACTIONS) - 1}")
-            return ACTIONS[index]
+            if not 0 <= index < len(actions):
+                raise HarnessError(f"action {action!r} is not within 0 to {len(actions) - 1}")
+            return actions[index]
         a = np.asarray(action, dtype=np.float64).reshape(2)
-        return np.clip(a, -1.0, 1.0) * ACTION_LIMIT
+        return np.clip(a, -1.0, 1.0) * self._action_limit
 
     def _state(self) -> np.ndarray:
         """S as the controller reads it at this decision (the sensors' outputs)."""
-        from harness.trials.trial import STATE_PORTS
-
-        sensors = self.trial.sensors
-        return np.array([sensors.get_value(p) for p in STATE_PORTS], dtype=float)
+        return np.array(self._read_state(), dtype=float)
 
     def _extra(self, state: np.ndarray) -> dict[str, np.ndarray]:
         """What a learner may add to S: ē as the controller computes it at this decision
         (the ``cop`` HGP state's low-pass) and the change applied at the previous one."""
-        valid = bool(self.trial.sensors.get_value("cop_valid"))
+        valid = bool(self._read_cop_valid()[0])
         return {
             "cop_error_lp": self.controller.cop_error_lp(state, valid),
             "previous_action": self._previous.copy(),
@@ -329,7 +338,8 @@ class PlatformBalanceEnv(gym.Env[np.ndarray, Action]):
 
     def _observation(self, state: np.ndarray) -> np.ndarray:
         if self.observation_kind == "scaled":
-            return scale_state(state, self._cop_desired)
+            # scale_state(state, self._cop_desired), its centre made once per episode
+            return ((state - self._center) / self._scale).astype(np.float32)
         return state.astype(np.float32)
 
     def _solver_failure(self, ended: RunResult) -> bool:

@@ -49,5 +49,24 @@ def rewards(
     return np.where(fallen, fall, r)
 
 
+def reward(
+    dx: float,
+    dy: float,
+    qd_ap: float,
+    qd_ar: float,
+    psi: float = PSI,
+    stable: float = REWARD_STABLE,
+    cop_unit: float = 1.0,
+) -> float:
+    """:func:`rewards` of one state that has not fallen, as a float: the same operations in
+    the same order on Python floats, and NumPy's exp, so the same value bit for bit
+    (tested), without NumPy's cost per call on scalars (an environment's every step)."""
+    if abs(dx) <= STABLE_HALF_WIDTHS_M[0] and abs(dy) <= STABLE_HALF_WIDTHS_M[1]:
+        return stable
+    ux, uy = dx / cop_unit, dy / cop_unit
+    d2 = ux * ux + uy * uy + qd_ap * qd_ap + qd_ar * qd_ar
+    return float(np.exp(-0.5 * d2 / psi))
+
+
 __all__ = ["PSI", "REWARD_FALL", "REWARD_STABLE", "STABLE_HALF_WIDTHS_M", "in_stable_region",
-           "rewards"]  # fmt: skip
+           "reward", "rewards"]  # fmt: skip

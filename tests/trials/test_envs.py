@@ -13,7 +13,7 @@ from controller.discrete import DiscreteActionController
 from controller.ik import ACTIONS
 from harness.common.errors import HarnessError
 from harness.trials.envs import ENV_ID, PlatformBalanceEnv
-from harness.trials.reward import REWARD_FALL, rewards
+from harness.trials.reward import REWARD_FALL, STABLE_HALF_WIDTHS_M, reward, rewards
 from harness.trials.scenario import Scenario
 from harness.trials.trial import STATE_PORTS, Trial, desired_cop
 
@@ -112,6 +112,23 @@ def test_same_seed_same_sequences_and_the_same_trial_as_a_controller() -> None:
     np.testing.assert_array_equal(rew[:-1], expected)
     assert len(rew) == trial.controller.decisions
     assert result.summary["fall_time_s"] == pytest.approx(float(frame["time_s"].iloc[-1]))
+
+
+def test_the_scalar_reward_of_a_step_is_rewards_bit_for_bit() -> None:
+    """The environment's reward of one state (floats) is the arrays' function's."""
+    rng = np.random.default_rng(0)
+    n = 20_000
+    scales = np.array([0.02, 0.02, 2.0, 2.0])  # CoP errors (m), ankle rates (rad/s)
+    values = rng.normal(size=(n, 4)) * scales * rng.choice([0.1, 1.0, 10.0], size=(n, 1))
+    hx, hy = STABLE_HALF_WIDTHS_M
+    edges = [(hx, hy, 0.1, -0.2), (-hx, -hy, 0.0, 0.0), (np.nextafter(hx, 1.0), 0.0, 0.3, 0.1),
+             (0.0, np.nextafter(-hy, -1.0), -0.3, 0.1), (0.0, 0.0, 50.0, 50.0)]  # fmt: skip
+    values = np.vstack([values, edges])
+    expected = rewards(values[:, 0], values[:, 1], values[:, 2], values[:, 3], False)
+    got = np.array([reward(*row) for row in values.tolist()])
+    np.testing.assert_array_equal(got, expected)
+    one = values[7]
+    assert reward(*one.tolist()) == float(rewards(one[0], one[1], one[2], one[3], False))
 
 
 def test_truncated_at_the_trials_end() -> None:
