@@ -145,7 +145,7 @@ class _GreedyQController(DiscreteActionController):
     def on_start(self) -> None:
         super().on_start()
         check_made_with(
-            f"the weights {str(self.weights_file)!r}",
+            f"the weights file {str(self.weights_file)!r}",
             self.decision_interval, self.trained_interval, self.family, self.trained_ik,
         )  # fmt: skip
         self.tracker.reset()
@@ -156,7 +156,7 @@ class _GreedyQController(DiscreteActionController):
         refused before a run, as ``on_start`` would refuse them."""
         super().check_parameters(values, step)
         check_made_with(
-            f"the weights {str(self.weights_file)!r}",
+            f"the weights file {str(self.weights_file)!r}",
             float(self.parameter("decision_interval", values)), self.trained_interval,
             int(self.parameter("ik", values)), self.trained_ik,
         )  # fmt: skip
